@@ -1,0 +1,58 @@
+"""Errors that reach users: each names the file, the JSON path and what was expected."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Issue:
+    """One problem at one place: ``path`` is a JSON path such as ``objects[2].transform[0]``."""
+
+    path: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.message}" if self.path else self.message
+
+
+class BatchrenderError(Exception):
+    """Base for the errors batchrender reports instead of a traceback."""
+
+
+class SceneError(BatchrenderError):
+    """A scene that cannot be loaded, validated or resolved. Never stops the batch."""
+
+    def __init__(self, file: str, issues: Sequence[Issue] | str) -> None:
+        self.file = file
+        self.issues: tuple[Issue, ...] = (
+            (Issue("", issues),) if isinstance(issues, str) else tuple(issues)
+        )
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        return "\n".join(f"{self.file}: {i}" for i in self.issues)
+
+
+class ShaderError(BatchrenderError):
+    """A GLSL compile or link error, already mapped to the shader's own file and line."""
+
+
+class ContextUnavailable(BatchrenderError):
+    """No headless OpenGL 3.3 context could be made (no EGL, no Mesa driver, too old)."""
+
+
+class LimitExceeded(BatchrenderError):
+    """A request beyond what this context or the configured limits allow."""
+
+
+def json_path(loc: Sequence[int | str]) -> str:
+    """``('objects', 2, 'transform', 0)`` → ``objects[2].transform[0]``."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out

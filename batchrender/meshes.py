@@ -1,0 +1,279 @@
+"""Meshes: the built-in ones, the course's C headers, and trimesh's formats.
+
+Every mesh becomes a :class:`MeshData`: non-indexed triangles, ``vertices : (3·T, 6) float32``
+with position then normal per vertex — exactly the course's layout (stride 24 bytes,
+attribute 0 = position, 1 = normal, drawn as GL_TRIANGLES).
+:class:`MeshLibrary` loads each distinct mesh once per batch.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .scene import BuiltinMesh, FileMesh
+
+MAX_TRIANGLES = 4_000_000
+MAX_MESH_BYTES = 256 * 1024 * 1024
+
+
+class MeshError(ValueError):
+    """A mesh that cannot be used; the message says why."""
+
+
+@dataclass(frozen=True, eq=False)
+class MeshData:
+    """Immutable mesh, ready to upload. ``vertices : (N, 6) float32``, N = 3 · triangles."""
+
+    key: str
+    vertices: NDArray[np.float32]
+    notes: tuple[str, ...] = ()  #: repairs made while loading (computed normals, ...)
+    bounds: NDArray[np.float64] = field(init=False)  #: (2, 3) min, max corner
+
+    def __post_init__(self) -> None:
+        v = self.vertices
+        if v.ndim != 2 or v.shape[1] != 6 or v.dtype != np.float32 or len(v) % 3:
+            raise MeshError(f"vertices must be (3·T, 6) float32, got {v.shape} {v.dtype}")
+        if not np.all(np.isfinite(v)):
+            raise MeshError("mesh has non-finite values")
+        v.setflags(write=False)
+        b = (np.stack([v[:, :3].min(0), v[:, :3].max(0)]).astype(np.float64) if len(v)
+             else np.zeros((2, 3)))
+        object.__setattr__(self, "bounds", b)
+
+    @property
+    def triangles(self) -> int:
+        return len(self.vertices) // 3
+
+
+# ---- built-in meshes --------------------------------------------------------------------------
+def uv_sphere(bands: int = 16, segments: int = 32) -> NDArray[np.float32]:
+    """Unit UV sphere, poles on ±y, as the course's ``sphere.h``: ``bands`` latitude bands ×
+    ``segments`` longitude segments; the caps are fans of single triangles, every other band a
+    ring of quads split in two. ``2·segments·(bands - 1)`` triangles, counter-clockwise seen
+    from outside, with exact normals (= position on the unit sphere).
+
+    Default 16 × 32: 960 triangles, 2880 vertices, 17280 floats — the course's array size.
+    """
+    lat = np.linspace(-math.pi / 2, math.pi / 2, bands + 1)  # band boundaries, south → north
+    lon = np.linspace(0.0, 2 * math.pi, segments + 1)  # segment boundaries around +y
+    # grid point (i, j) at latitude i, longitude j: (cos·cos, sin, cos·sin), as sphere.h
+    cl, sl = np.cos(lat)[:, None], np.sin(lat)[:, None]
+    grid = np.stack(
+        [cl * np.cos(lon)[None, :], np.broadcast_to(sl, (bands + 1, segments + 1)),
+         cl * np.sin(lon)[None, :]], axis=-1,
+    )
+    grid[0, :] = (0.0, -1.0, 0.0)  # exact poles
+    grid[-1, :] = (0.0, 1.0, 0.0)
+    grid[:, -1] = grid[:, 0]  # close the seam exactly
+    tris = []
+    for i in range(bands):
+        a, b = grid[i, :-1], grid[i, 1:]  # lower ring: this and the next longitude
+        c, d = grid[i + 1, :-1], grid[i + 1, 1:]  # upper ring
+        if i > 0:  # (a, c, b), split along c–b as sphere.h; a = b at the south pole
+            tris.append(np.stack([a, c, b], axis=1))
+        if i < bands - 1:  # (c, d, b); c = d at the north pole
+            tris.append(np.stack([c, d, b], axis=1))
+    p = np.concatenate(tris).reshape(-1, 3)
+    return np.concatenate([p, p], axis=1).astype(np.float32)  # normal = position
+
+
+def plane() -> NDArray[np.float32]:
+    """The course's ``plain.h``: the square [-1, 1]² in the xz plane, normal +y, 2 triangles."""
+    p = np.array([[1, 0, 1], [1, 0, -1], [-1, 0, -1], [-1, 0, 1], [1, 0, 1], [-1, 0, -1]],
+                 dtype=np.float32)
+    n = np.tile(np.array([0, 1, 0], dtype=np.float32), (6, 1))
+    return np.concatenate([p, n], axis=1)
+
+
+def cube() -> NDArray[np.float32]:
+    """The cube [-1, 1]³ with flat normals, 12 triangles, counter-clockwise from outside."""
+    out = []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            u = np.zeros(3)
+            u[(axis + 1) % 3] = 1.0
+            v = np.cross(n, u)  # (u, v, n) right-handed, so u → v turns counter-clockwise
+            c = [n + su * u + sv * v for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+            for tri in ((c[0], c[1], c[2]), (c[0], c[2], c[3])):
+                out.extend(np.concatenate([p, n]) for p in tri)
+    return np.array(out, dtype=np.float32)
+
+
+def builtin(spec: BuiltinMesh) -> MeshData:
+    if spec.builtin == "sphere":
+        v = uv_sphere(spec.bands, spec.segments)
+        key = f"builtin:sphere:{spec.bands}x{spec.segments}"
+    elif spec.builtin == "plane":
+        v, key = plane(), "builtin:plane"
+    else:
+        v, key = cube(), "builtin:cube"
+    if spec.decimals is not None:
+        v = np.round(v.astype(np.float64), spec.decimals).astype(np.float32)
+        key += f":round{spec.decimals}"
+    return MeshData(key, v)
+
+
+# ---- the course's C headers -------------------------------------------------------------------
+_COMMENT = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
+_ARRAY = re.compile(
+    r"(?:\bstatic\s+)?(?:\bconst\s+)?\bfloat\s+([A-Za-z_]\w*)\s*\[\s*([0-9]*)\s*\]\s*=\s*\{([^{}]*)\}\s*;",
+)
+_NUMBER = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?[fF]?")
+_DRAW = re.compile(r"glDrawArrays\s*\(\s*GL_TRIANGLES\s*,\s*0\s*,\s*([0-9]+)\s*\)")
+
+
+def parse_c_header(text: str, name: str = "<header>") -> tuple[NDArray[np.float32], list[str]]:
+    """A course header (``[static] [const] float name[N] = { ... };``) → ``(vertices, notes)``.
+
+    Values may carry an ``f`` suffix; comments and a trailing comma are fine. A declared N that
+    disagrees with the count is an error, as is any token that is not a number. 6 floats a
+    vertex (position, normal) or 8 (plus uv); when both divide the count, the layout whose
+    normals are unit vectors wins, and the ``glDrawArrays(GL_TRIANGLES, 0, n)`` in the
+    header's comment, if present, decides.
+    """
+    draw = _DRAW.search(text)
+    code = _COMMENT.sub(" ", text)
+    arrays = list(_ARRAY.finditer(code))
+    if not arrays:
+        raise MeshError(f"{name}: no 'float name[N] = {{ ... }};' array found")
+    m = arrays[0]
+    tokens = [t.strip() for t in m.group(3).split(",")]
+    if tokens and tokens[-1] == "":
+        tokens.pop()  # trailing comma
+    for i, t in enumerate(tokens):
+        if not _NUMBER.fullmatch(t):
+            raise MeshError(f"{name}: {m.group(1)}[{i}] is {t[:20]!r}, not a float literal")
+    values = np.array([float(t.rstrip("fF")) for t in tokens], dtype=np.float64)
+    declared = m.group(2)
+    if declared and int(declared) != len(values):
+        raise MeshError(
+            f"{name}: {m.group(1)}[{declared}] declares {declared} floats but lists {len(values)}"
+        )
+    if not np.all(np.isfinite(values)):
+        raise MeshError(f"{name}: non-finite value in {m.group(1)}")
+    notes = [f"array {m.group(1)!r}"] + ([f"{len(arrays)} arrays: used the first"]
+                                          if len(arrays) > 1 else [])
+    stride = _header_stride(values, int(draw.group(1)) if draw else None, name)
+    v = values.reshape(-1, stride)[:, :6]
+    return v.astype(np.float32), notes
+
+
+def _header_stride(values: NDArray[np.float64], draw_count: int | None, name: str) -> int:
+    n = len(values)
+    if draw_count and n % draw_count == 0 and n // draw_count in (6, 8):
+        return n // draw_count
+    fits = [s for s in (6, 8) if n % s == 0 and (n // s) % 3 == 0 and n > 0]
+    if not fits:
+        raise MeshError(f"{name}: {n} floats is not whole triangles of 6 (position, normal) "
+                        "or 8 (position, normal, uv) floats a vertex")
+    if len(fits) == 1:
+        return fits[0]
+
+    def unit_error(s: int) -> float:
+        nrm = values.reshape(-1, s)[:, 3:6]
+        return float(np.median(np.abs(np.linalg.norm(nrm, axis=1) - 1.0)))
+
+    return min(fits, key=unit_error)
+
+
+# ---- trimesh formats --------------------------------------------------------------------------
+def load_trimesh(path: Path) -> NDArray[np.float32]:
+    """OBJ, STL, PLY, OFF, GLB/glTF through trimesh, expanded to non-indexed triangles."""
+    import trimesh  # heavy import: only when a file mesh needs it
+
+    try:
+        m = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds; all mean "unusable file"
+        raise MeshError(f"trimesh cannot read it: {e}") from None
+    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
+        raise MeshError("no triangles in the file")
+    if len(m.faces) > MAX_TRIANGLES:
+        raise MeshError(f"{len(m.faces)} triangles; at most {MAX_TRIANGLES}")
+    faces = np.asarray(m.faces)
+    pos = np.asarray(m.vertices, dtype=np.float64)[faces].reshape(-1, 3)
+    nrm = np.asarray(m.vertex_normals, dtype=np.float64)[faces].reshape(-1, 3)
+    return np.concatenate([pos, nrm], axis=1).astype(np.float32)
+
+
+def repair_normals(v: NDArray[np.float32]) -> tuple[NDArray[np.float32], list[str]]:
+    """Replace zero-length or non-finite normals by their triangle's face normal (or +z for a
+    degenerate triangle, which covers no pixel anyway). Returns ``(vertices, notes)``."""
+    n = v[:, 3:6].astype(np.float64)
+    length = np.linalg.norm(n, axis=1)
+    bad = ~(np.isfinite(length) & (length > 1e-12))
+    if not bad.any():
+        return v, []
+    p = v[:, :3].astype(np.float64).reshape(-1, 3, 3)
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])  # (T, 3) counter-clockwise normal
+    fl = np.linalg.norm(face, axis=1, keepdims=True)
+    face = np.where(fl > 0, face / np.where(fl > 0, fl, 1.0), np.array([0.0, 0.0, 1.0]))
+    out = v.copy()
+    out[bad, 3:6] = np.repeat(face, 3, axis=0)[bad]
+    return out, [f"{int(bad.sum())} zero-length normals replaced by face normals"]
+
+
+def load_file(path: Path, spec: FileMesh) -> MeshData:
+    size = path.stat().st_size
+    if size > MAX_MESH_BYTES:
+        raise MeshError(f"file is {size} bytes; at most {MAX_MESH_BYTES}")
+    if path.suffix.lower() == ".h":
+        v, notes = parse_c_header(path.read_text(encoding="utf-8", errors="replace"), path.name)
+    else:
+        v, notes = load_trimesh(path), []
+    if len(v) == 0 or len(v) % 3:
+        raise MeshError(f"{len(v)} vertices is not whole triangles")
+    if len(v) // 3 > MAX_TRIANGLES:
+        raise MeshError(f"{len(v) // 3} triangles; at most {MAX_TRIANGLES}")
+    v, fixed = repair_normals(v)
+    if spec.decimals is not None:
+        v = np.round(v.astype(np.float64), spec.decimals).astype(np.float32)
+    key = f"file:{path}:{spec.decimals}"
+    return MeshData(key, np.ascontiguousarray(v), tuple(notes + fixed))
+
+
+class MeshLibrary:
+    """Loads each distinct mesh once (per batch, shared by every scene and object using it).
+
+    Keys are the resolved file (with size and mtime, so an edited file reloads) or the
+    built-in's parameters. Thread-safe; the failures are cached too, so a bad mesh used by many
+    objects is read and reported once.
+    """
+
+    def __init__(self) -> None:
+        self._cache: dict[tuple[object, ...], MeshData | MeshError] = {}
+        self._lock = threading.Lock()
+        self.loads = 0  #: how many meshes were actually built or read (tests check reuse)
+
+    def get(self, spec: BuiltinMesh | FileMesh, path: Path | None = None) -> MeshData:
+        if isinstance(spec, BuiltinMesh):
+            key: tuple[object, ...] = ("builtin", spec.builtin, spec.bands, spec.segments,
+                                       spec.decimals)
+            return self._get(key, lambda: builtin(spec))
+        assert path is not None
+        st = path.stat()
+        key = ("file", str(path), st.st_size, st.st_mtime_ns, spec.decimals)
+        return self._get(key, lambda: load_file(path, spec))
+
+    def _get(self, key: tuple[object, ...], make: Callable[[], MeshData]) -> MeshData:
+        with self._lock:
+            hit = self._cache.get(key)
+            if hit is None:
+                self.loads += 1
+                try:
+                    hit = make()
+                except MeshError as e:
+                    hit = e
+                self._cache[key] = hit
+        if isinstance(hit, MeshError):
+            raise hit
+        return hit

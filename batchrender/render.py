@@ -1,0 +1,258 @@
+"""Frames: one resolved scene drawn at one size on a :class:`~batchrender.gpu.Gpu`.
+
+Per scene, a :class:`Camera` holds the float64 view; per size it computes the projection
+from that frame's aspect and notifies its subscribers — one :class:`_Binding` per program
+the scene uses — which re-upload their camera uniforms once, not per draw. Per draw only the
+object's matrices and material change.
+
+Precision (``render.precision``): ``float64`` composes everything relative to the eye on
+the CPU (the world shifted so the eye is the origin: rotation-free, so lighting in "world"
+space is unchanged, and a body 1e5 units out keeps its float32 precision); ``float32``
+uploads model and view as a naive GL program would.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import moderngl
+import numpy as np
+from numpy.typing import NDArray
+
+from . import transforms as tf
+from .errors import LimitExceeded
+from .gpu import Gpu, Program, f32
+from .resolve import DrawItem, ResolvedScene
+from .shaders import ProgramSpec
+
+
+@dataclass
+class Frame:
+    """A rendered frame. ``rgba : (H, W, 4) uint8``, top row first (a view of the readback
+    buffer: copy it before the next render if you keep it). ``ids : (H, W) int32`` node index
+    per pixel, -1 for the background, or None when the id pass was not asked for."""
+
+    width: int
+    height: int
+    rgba: NDArray[np.uint8]
+    ids: NDArray[np.int32] | None
+    draw_ms: float
+    readback_ms: float
+    samples: int  #: MSAA samples actually used
+    supersample: int
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def rgb(self) -> NDArray[np.uint8]:
+        return self.rgba[..., :3]
+
+
+class Camera:
+    """The scene's camera at the current frame size; notifies subscribers on every resize.
+
+    Matrices: ``view : (4, 4) float64`` world → view (rotation only in float64 mode, whose
+    world is eye-relative), ``projection : (4, 4) float64`` from ``fov_y`` and the frame's
+    aspect — never from the scene.
+    """
+
+    def __init__(self, scene: ResolvedScene) -> None:
+        cam = scene.scene.camera
+        self.fov_y, self.near, self.far = cam.fov_y, cam.near, cam.far
+        self.relative = scene.scene.render.precision == "float64"
+        self.eye = tf.vec3(cam.eye)
+        #: world-space origin of the uploaded coordinates: the eye, or 0 in float32 mode
+        self.origin = self.eye if self.relative else np.zeros(3)
+        view = scene.view.copy()
+        if self.relative:
+            view = view @ tf.translate(self.eye)  # = R: the eye-relative world's view
+            view[:3, 3] = 0.0  # exactly zero (no rounding residue)
+        self.view = view
+        self.projection = tf.identity()
+        self.aspect = 0.0
+        self._subscribers: list[Callable[[Camera], None]] = []
+
+    def subscribe(self, callback: Callable[[Camera], None]) -> None:
+        self._subscribers.append(callback)
+        if self.aspect:
+            callback(self)
+
+    def set_frame(self, width: int, height: int) -> None:
+        """glViewport follows the frame; so does the perspective's aspect."""
+        aspect = width / height
+        if aspect == self.aspect:
+            return
+        self.aspect = aspect
+        self.projection = tf.perspective(self.fov_y, aspect, self.near, self.far)
+        for cb in self._subscribers:
+            cb(self)
+
+
+class _Binding:
+    """A program as one scene uses it: lights uploaded once, camera on every notification."""
+
+    def __init__(self, program: Program, scene: ResolvedScene, camera: Camera) -> None:
+        self.program = program
+        p = program
+        origin = camera.origin
+        lights = scene.scene.lights
+        if lights:
+            attenuated = any(li.attenuated for li in lights)
+            # without attenuation arithmetic in the shader, fold the constant c into the colour
+            colors = [np.asarray(li.color) / (1.0 if attenuated else li.attenuation[0])
+                      for li in lights]
+            p.set("lightPosition", f32([np.asarray(li.position) - origin for li in lights]))
+            p.set("lightColor", f32(colors))
+            p.set("lightAttenuation", f32([li.attenuation for li in lights]))
+        camera.subscribe(self.on_camera)
+
+    def on_camera(self, camera: Camera) -> None:
+        p = self.program
+        p.set("viewMatrix", tf.to_gl(camera.view))
+        p.set("projectionMatrix", tf.to_gl(camera.projection))
+        p.set("cameraPosition", f32(camera.eye - camera.origin))
+
+
+@dataclass(frozen=True)
+class _Draw:
+    item: DrawItem
+    model: bytes  #: modelMatrix as uploaded (eye-relative in float64 mode)
+    normal: bytes  #: normalMatrix (float64 or float32 inverse, per precision)
+    material: tuple[tuple[str, bytes], ...]
+
+
+def _draws(scene: ResolvedScene, camera: Camera) -> list[_Draw]:
+    out = []
+    relative = camera.relative
+    for it in scene.items:
+        if relative:
+            model = tf.translate(-camera.origin) @ it.world  # float64: eye-relative world
+            normal = it.normal
+        else:  # what a float32 GL program computes: float32 model, float32 inverse
+            model = it.world
+            m3 = it.world[:3, :3].astype(np.float32)
+            normal = np.linalg.inv(m3).T.astype(np.float64)
+        m = it.material
+        mat = (
+            ("materialColor", f32(m.color)),
+            ("materialAmbient", f32(m.ambient)),
+            ("materialDiffuse", f32(m.diffuse)),
+            ("materialSpecular", f32(m.specular)),
+            ("materialShininess", f32(m.shininess)),
+        )
+        out.append(_Draw(it, tf.to_gl(model), tf.to_gl(normal), mat))
+    return out
+
+
+class SceneRenderer:
+    """Draws one resolved scene at any number of sizes on one :class:`Gpu`."""
+
+    def __init__(self, gpu: Gpu, scene: ResolvedScene) -> None:
+        self.gpu = gpu
+        self.scene = scene
+        self.camera = Camera(scene)
+        self._draws = _draws(scene, self.camera)
+        self._bindings: dict[tuple[ProgramSpec, str], _Binding] = {}
+        r = scene.scene.render
+        self.background = (*r.background, 1.0)
+        self.samples = min(r.msaa, gpu.info.max_samples) if r.msaa > 1 else 0
+        self.supersample = r.supersample
+        self._buffers: dict[tuple[str, int, int], NDArray[np.uint8] | NDArray[np.float32]] = {}
+
+    def programs(self) -> None:
+        """Compile (or fetch) every program this scene needs; raises the first ShaderError."""
+        for d in self._draws:
+            self._binding(d.item.program, "")
+
+    def _binding(self, spec: ProgramSpec, override: str) -> _Binding:
+        key = (spec, override)
+        b = self._bindings.get(key)
+        if b is None:
+            b = self._bindings[key] = _Binding(self.gpu.program(spec, override or None),
+                                               self.scene, self.camera)
+        return b
+
+    def check_size(self, width: int, height: int) -> None:
+        k = self.supersample
+        limit = self.gpu.info.max_size
+        if width * k > limit or height * k > limit:
+            raise LimitExceeded(f"{width}x{height}" + (f" × supersample {k}" if k > 1 else "")
+                                + f" exceeds this context's maximum frame side of {limit}")
+
+    def render(self, width: int, height: int, *, ids: bool = False) -> Frame:
+        """Draw and read back. The colour comes from an RGBA8 target (MSAA resolved and
+        supersampling box-filtered as the scene asks); ``ids`` adds the object-id pass."""
+        self.check_size(width, height)
+        k = self.supersample
+        t0 = time.perf_counter()
+        rgba_gl = self._color_pass(width * k, height * k)
+        t1 = time.perf_counter()
+        rgba = self._readback_color(rgba_gl, width * k, height * k)
+        if k > 1:
+            rgba = _box_down(rgba, k)
+        t2 = time.perf_counter()
+        id_map = self._id_pass(width, height) if ids else None
+        return Frame(width, height, rgba, id_map, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
+                     self.samples, k)
+
+    def _color_pass(self, w: int, h: int) -> moderngl.Framebuffer:
+        gpu, ctx = self.gpu, self.gpu.ctx
+        fbo = gpu.framebuffer("color", w, h, self.samples)
+        self.camera.set_frame(w, h)
+        fbo.use()
+        ctx.viewport = (0, 0, w, h)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.CULL_FACE)
+        fbo.clear(*self.background, depth=1.0)
+        for d in self._draws:
+            p = self._binding(d.item.program, "").program
+            p.set("modelMatrix", d.model)
+            p.set("normalMatrix", d.normal)
+            for name, data in d.material:
+                p.set(name, data)
+            gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
+        if self.samples:
+            resolved = gpu.framebuffer("color", w, h, 0)
+            ctx.copy_framebuffer(resolved, fbo)
+            fbo = resolved
+        ctx.finish()
+        return fbo
+
+    def _buffer(self, kind: str, w: int, h: int, dtype: type, channels: int) -> NDArray[np.generic]:
+        key = (kind, w, h)
+        buf = self._buffers.get(key)
+        if buf is None:
+            self._buffers.clear() if len(self._buffers) > 4 else None
+            buf = self._buffers[key] = np.empty((h, w, channels), dtype=dtype)
+        return buf
+
+    def _readback_color(self, fbo: moderngl.Framebuffer, w: int, h: int) -> NDArray[np.uint8]:
+        buf = self._buffer("rgba", w, h, np.uint8, 4)
+        fbo.read_into(buf, components=4, alignment=1)
+        return buf[::-1]  # GL reads bottom row first; the image is top row first (a view)
+
+    def _id_pass(self, w: int, h: int) -> NDArray[np.int32]:
+        gpu, ctx = self.gpu, self.gpu.ctx
+        fbo = gpu.framebuffer("id", w, h)
+        self.camera.set_frame(w, h)
+        fbo.use()
+        ctx.viewport = (0, 0, w, h)
+        ctx.enable(moderngl.DEPTH_TEST)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        for d in self._draws:
+            p = self._binding(d.item.program, "id.frag").program
+            p.set("modelMatrix", d.model)
+            p.set("normalMatrix", d.normal)
+            p.set("objectId", f32(d.item.index + 1))
+            gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
+        buf = self._buffer("id", w, h, np.float32, 1)
+        fbo.read_into(buf, components=1, dtype="f4", alignment=1)
+        return (np.rint(buf[::-1, :, 0]).astype(np.int32) - 1)
+
+
+def _box_down(img: NDArray[np.uint8], k: int) -> NDArray[np.uint8]:
+    """(k·H, k·W, C) → (H, W, C): the mean of each k × k block, rounded to nearest."""
+    h, w, c = img.shape[0] // k, img.shape[1] // k, img.shape[2]
+    s = img.reshape(h, k, w, k, c).sum(axis=(1, 3), dtype=np.uint32)
+    return ((s + (k * k) // 2) // (k * k)).astype(np.uint8)

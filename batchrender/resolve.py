@@ -1,0 +1,202 @@
+"""Validated scene → resolved scene: meshes loaded, world matrices composed, programs named.
+
+The object tree is a composite: :func:`_resolve_node` passes its parent's world matrix
+down once (``world = parent @ own``), so every :class:`DrawItem` carries its final float64
+world and normal matrices. A resolved scene is immutable and holds no GL handles; the
+renderer maps its :class:`~batchrender.meshes.MeshData` and
+:class:`~batchrender.shaders.ProgramSpec` keys to per-context resources.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import transforms as tf
+from .errors import Issue, SceneError
+from .meshes import MeshData, MeshError, MeshLibrary
+from .paths import UnsafePath, resolve_inside
+from .scene import (
+    BuiltinMesh,
+    CustomShader,
+    Material,
+    MatrixStep,
+    Node,
+    Rotate,
+    Scale,
+    Scene,
+    Step,
+    Translate,
+)
+from .shaders import ProgramSpec, shader_dir
+
+SPECULAR = {"lambert": 0, "phong": 1, "blinn": 2}
+
+
+@dataclass(frozen=True, eq=False)
+class DrawItem:
+    """One object with geometry, ready to draw. ``index`` is its pre-order node index."""
+
+    index: int
+    name: str
+    path: str  #: JSON path of the node, for messages
+    mesh: MeshData
+    material_name: str
+    material: Material
+    program: ProgramSpec
+    world: tf.Mat4  #: (4, 4) float64 object → world
+    normal: tf.Mat3  #: (3, 3) float64 transpose(inverse(mat3(world)))
+
+    @property
+    def mirrored(self) -> bool:
+        return bool(np.linalg.det(self.world[:3, :3]) < 0.0)
+
+
+@dataclass(frozen=True)
+class Effects:
+    """The effects a scene calls for; they select the program variants (docs/lighting.md)."""
+
+    lights: int
+    attenuation: bool
+    specular: tuple[str, ...]  #: specular models in use, e.g. ("phong",)
+    per_vertex: bool
+    custom_shaders: bool
+
+    def as_dict(self) -> dict[str, object]:
+        return {"lights": self.lights, "attenuation": self.attenuation,
+                "specular": list(self.specular), "per_vertex": self.per_vertex,
+                "custom_shaders": self.custom_shaders}
+
+
+@dataclass(frozen=True, eq=False)
+class ResolvedScene:
+    name: str  #: output folder name (file stem)
+    file: str
+    base_dir: Path
+    scene: Scene
+    items: tuple[DrawItem, ...]
+    node_names: tuple[str, ...]  #: every node, pre-order (groups too)
+    view: tf.Mat4  #: (4, 4) float64 world → view
+    effects: Effects
+    notes: tuple[str, ...]  #: warnings and repairs worth reporting
+
+    @property
+    def programs(self) -> tuple[ProgramSpec, ...]:
+        return tuple(dict.fromkeys(i.program for i in self.items))
+
+
+def material_program(scene: Scene, material: Material, base_dir: Path) -> ProgramSpec:
+    """The program a material needs, with only the effects this scene uses switched on."""
+    sh = material.shader
+    if isinstance(sh, CustomShader):
+        return ProgramSpec(resolve_inside(base_dir, sh.vertex),
+                           resolve_inside(base_dir, sh.fragment), (), base_dir.resolve())
+    d = shader_dir()
+    if sh == "constant":
+        return ProgramSpec(d / "constant.vert", d / "constant.frag", (), d)
+    defines = (
+        ("LIGHTS", len(scene.lights)),
+        ("ATTENUATION", int(any(li.attenuated for li in scene.lights))),
+        ("SPECULAR", SPECULAR[sh]),
+        ("PER_VERTEX", int(material.shading == "vertex")),
+    )
+    return ProgramSpec(d / "lit.vert", d / "lit.frag", defines, d)
+
+
+def step_matrix(step: Step) -> tf.Mat4:
+    if isinstance(step, Translate):
+        return tf.translate(step.translate)
+    if isinstance(step, Rotate):
+        return tf.rotate(step.rotate.angle, step.rotate.axis)
+    if isinstance(step, Scale):
+        return tf.scale(step.scale)
+    assert isinstance(step, MatrixStep)
+    return np.array(step.matrix, dtype=np.float64)
+
+
+def local_matrix(node: Node) -> tf.Mat4:
+    """The node's own transform: ``step1 @ step2 @ ...`` (the last step acts first)."""
+    return tf.compose([step_matrix(s) for s in node.transform])
+
+
+def resolve(scene: Scene, file: Path, meshes: MeshLibrary, name: str | None = None) -> ResolvedScene:
+    """Load meshes (through the shared library), compose matrices, choose programs.
+
+    Every failure is a :class:`SceneError` naming the file and the JSON path.
+    """
+    base = file.parent
+    issues: list[Issue] = []
+    notes: list[str] = []
+    loaded: dict[str, MeshData] = {}
+    for key, spec in scene.meshes.items():
+        try:
+            if isinstance(spec, BuiltinMesh):
+                loaded[key] = meshes.get(spec)
+            else:
+                loaded[key] = meshes.get(spec, resolve_inside(base, spec.file))
+            notes += [f"meshes.{key}: {n}" for n in loaded[key].notes]
+        except UnsafePath as e:
+            issues.append(Issue(f"meshes.{key}.file", f"{spec.file!r}: {e}"))  # type: ignore[union-attr]
+        except (MeshError, OSError) as e:
+            issues.append(Issue(f"meshes.{key}", str(e)))
+    programs: dict[str, ProgramSpec] = {}
+    for key, mat in scene.materials.items():
+        try:
+            programs[key] = material_program(scene, mat, base)
+        except UnsafePath as e:
+            issues.append(Issue(f"materials.{key}.shader", str(e)))
+    try:
+        view, fallback = tf.look_at(scene.camera.eye, scene.camera.target, scene.camera.up)
+    except ValueError as e:
+        raise SceneError(str(file), [Issue("camera", str(e))]) from None
+    if fallback:
+        notes.append("camera.up is parallel to the view direction: used the world axis least "
+                     "aligned with it instead")
+    if issues:
+        raise SceneError(str(file), issues)
+
+    items: list[DrawItem] = []
+    names: list[str] = []
+    for path, node, world in _walk(scene, issues):
+        index = len(names)
+        names.append(node.name or path)
+        if node.mesh is None or node.mesh not in loaded:
+            continue
+        assert node.material is not None
+        items.append(DrawItem(index, names[-1], path, loaded[node.mesh], node.material,
+                              scene.materials[node.material], programs[node.material], world,
+                              tf.normal_matrix(world)))
+    if issues:
+        raise SceneError(str(file), issues)
+    specular = tuple(sorted({str(i.material.shader) for i in items
+                             if i.material.shader in ("phong", "blinn")}))
+    effects = Effects(
+        lights=len(scene.lights),
+        attenuation=any(li.attenuated for li in scene.lights),
+        specular=specular,
+        per_vertex=any(i.material.shading == "vertex" for i in items),
+        custom_shaders=any(isinstance(i.material.shader, CustomShader) for i in items),
+    )
+    return ResolvedScene(name or file.stem, str(file), base, scene, tuple(items), tuple(names),
+                         view, effects, tuple(notes))
+
+
+def _walk(scene: Scene, issues: list[Issue]) -> Iterator[tuple[str, Node, tf.Mat4]]:
+    """Pre-order ``(path, node, world)``; each node composes its parent's matrix once."""
+    stack = [(f"objects[{i}]", n, tf.identity()) for i, n in reversed(list(enumerate(scene.objects)))]
+    while stack:
+        path, node, parent = stack.pop()
+        world = parent @ local_matrix(node)
+        if not tf.is_finite(world):
+            issues.append(Issue(f"{path}.transform", "the world matrix overflows (not finite)"))
+            continue
+        if tf.degeneracy(world[:3, :3]) < tf.DEGENERACY_TOL:
+            issues.append(Issue(f"{path}.transform",
+                                "the world matrix is singular (flattens the object to nothing)"))
+            continue
+        yield path, node, world
+        stack.extend((f"{path}.children[{i}]", c, world)
+                     for i, c in reversed(list(enumerate(node.children))))
