@@ -89,13 +89,15 @@ def _vec3(value: Any, what: str) -> np.ndarray:
 
 def _normalize(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return (v / |v|, |v|) along the last axis; zero vectors stay zero."""
-    length = np.linalg.norm(v, axis=-1)
+    length = np.sqrt(_dot(v, v))
     safe = np.where(length > 0.0, length, 1.0)
     return v / safe[..., None], length
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.asarray(np.sum(a * b, axis=-1))
+    """Dot product along the last axis (broadcasting)."""
+    a, b = np.broadcast_arrays(a, b)
+    return np.asarray(np.einsum("...i,...i->...", a, b))
 
 
 # --------------------------------------------------------------------------------------
@@ -343,7 +345,7 @@ def shade(
     for k, light in enumerate(lights):
         S, Lc, (c, lin, quad) = _light(light, k)
         to_light = S - P
-        d = np.linalg.norm(to_light, axis=-1)
+        d = np.sqrt(_dot(to_light, to_light))
         on_surface = d <= _LIGHT_ON_SURFACE
         L = np.where(on_surface[..., None], N, to_light / np.where(on_surface, 1.0, d)[..., None])
         att = 1.0 / np.maximum(c + lin * d + quad * d * d, _MIN_ATTENUATION_DENOM)
