@@ -36,9 +36,11 @@ def create_context() -> moderngl.Context:
     try:
         import moderngl
     except ImportError as e:  # pragma: no cover - a broken install
-        raise ContextUnavailable(f"moderngl is not importable ({e}); pip install moderngl") from None
+        raise ContextUnavailable(f"moderngl is not importable ({e}); pip install moderngl") \
+            from None
     try:
-        ctx = moderngl.create_context(standalone=True, backend="egl", require=330)
+        ctx = moderngl.create_context(standalone=True, backend="egl",  # type: ignore[arg-type]
+                                      require=330)
     except Exception as e:  # glcontext raises plain Exceptions with the loader's message
         reason = " ".join(str(e).split()) or type(e).__name__
         raise ContextUnavailable(

@@ -155,7 +155,8 @@ class Gpu:
         return vao
 
     # ---- framebuffers -----------------------------------------------------------------------
-    def framebuffer(self, kind: str, width: int, height: int, samples: int = 0) -> moderngl.Framebuffer:
+    def framebuffer(self, kind: str, width: int, height: int,
+                    samples: int = 0) -> moderngl.Framebuffer:
         """``kind``: ``"color"`` (RGBA8 + depth, optionally multisampled) or ``"id"`` (one
         float channel + depth, never multisampled). Cached; least recently used released."""
         key = (kind, width, height, samples)

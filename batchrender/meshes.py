@@ -95,7 +95,7 @@ def plane() -> NDArray[np.float32]:
 
 def cube() -> NDArray[np.float32]:
     """The cube [-1, 1]³ with flat normals, 12 triangles, counter-clockwise from outside."""
-    out = []
+    out: list[NDArray[np.float64]] = []
     for axis in range(3):
         for sign in (1.0, -1.0):
             n = np.zeros(3)
@@ -188,7 +188,12 @@ def _header_stride(values: NDArray[np.float64], draw_count: int | None, name: st
 
 # ---- trimesh formats --------------------------------------------------------------------------
 def load_trimesh(path: Path) -> NDArray[np.float32]:
-    """OBJ, STL, PLY, OFF, GLB/glTF through trimesh, expanded to non-indexed triangles."""
+    """OBJ, STL, PLY, OFF, GLB/glTF through trimesh, expanded to non-indexed triangles.
+
+    Normals are computed here, area-weighted over the vertices a file shares (smooth where
+    the file shares vertices, flat where it does not), rather than taken from trimesh,
+    whose normals depend on optional packages and on how each loader caches them.
+    """
     import trimesh  # heavy import: only when a file mesh needs it
 
     try:
@@ -199,10 +204,25 @@ def load_trimesh(path: Path) -> NDArray[np.float32]:
         raise MeshError("no triangles in the file")
     if len(m.faces) > MAX_TRIANGLES:
         raise MeshError(f"{len(m.faces)} triangles; at most {MAX_TRIANGLES}")
-    faces = np.asarray(m.faces)
-    pos = np.asarray(m.vertices, dtype=np.float64)[faces].reshape(-1, 3)
-    nrm = np.asarray(m.vertex_normals, dtype=np.float64)[faces].reshape(-1, 3)
-    return np.concatenate([pos, nrm], axis=1).astype(np.float32)
+    faces = np.asarray(m.faces, dtype=np.int64)
+    verts = np.asarray(m.vertices, dtype=np.float64)
+    nrm = smooth_normals(verts, faces)
+    return np.concatenate([verts[faces].reshape(-1, 3), nrm[faces].reshape(-1, 3)],
+                          axis=1).astype(np.float32)
+
+
+def smooth_normals(verts: NDArray[np.float64], faces: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Per-vertex normals ``(V, 3)``: the sum of adjacent face normals weighted by face area
+    (the un-normalised cross product is 2 × area × unit normal), then normalised; a vertex
+    of only degenerate faces gets 0 (repaired later to its face normal)."""
+    tri = verts[faces]  # (F, 3, 3)
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # area-weighted face normals
+    acc = np.zeros_like(verts)
+    for k in range(3):
+        np.add.at(acc, faces[:, k], fn)
+    length = np.linalg.norm(acc, axis=1, keepdims=True)
+    out: NDArray[np.float64] = np.divide(acc, length, out=np.zeros_like(acc), where=length > 0)
+    return out
 
 
 def repair_normals(v: NDArray[np.float32]) -> tuple[NDArray[np.float32], list[str]]:

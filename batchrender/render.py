@@ -223,14 +223,16 @@ class SceneRenderer:
         key = (kind, w, h)
         buf = self._buffers.get(key)
         if buf is None:
-            self._buffers.clear() if len(self._buffers) > 4 else None
+            if len(self._buffers) > 4:  # a batch of many sizes: keep only recent buffers
+                self._buffers.clear()
             buf = self._buffers[key] = np.empty((h, w, channels), dtype=dtype)
         return buf
 
     def _readback_color(self, fbo: moderngl.Framebuffer, w: int, h: int) -> NDArray[np.uint8]:
         buf = self._buffer("rgba", w, h, np.uint8, 4)
         fbo.read_into(buf, components=4, alignment=1)
-        return buf[::-1]  # GL reads bottom row first; the image is top row first (a view)
+        out: NDArray[np.uint8] = buf[::-1]  # type: ignore[assignment]
+        return out  # GL reads bottom row first; the image is top row first (a view)
 
     def _id_pass(self, w: int, h: int) -> NDArray[np.int32]:
         gpu, ctx = self.gpu, self.gpu.ctx
@@ -248,11 +250,13 @@ class SceneRenderer:
             gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
         buf = self._buffer("id", w, h, np.float32, 1)
         fbo.read_into(buf, components=1, dtype="f4", alignment=1)
-        return (np.rint(buf[::-1, :, 0]).astype(np.int32) - 1)
+        ids: NDArray[np.int32] = np.rint(buf[::-1, :, 0]).astype(np.int32) - 1
+        return ids
 
 
 def _box_down(img: NDArray[np.uint8], k: int) -> NDArray[np.uint8]:
     """(k·H, k·W, C) → (H, W, C): the mean of each k × k block, rounded to nearest."""
     h, w, c = img.shape[0] // k, img.shape[1] // k, img.shape[2]
     s = img.reshape(h, k, w, k, c).sum(axis=(1, 3), dtype=np.uint32)
-    return ((s + (k * k) // 2) // (k * k)).astype(np.uint8)
+    out: NDArray[np.uint8] = ((s + (k * k) // 2) // (k * k)).astype(np.uint8)
+    return out

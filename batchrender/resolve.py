@@ -122,7 +122,8 @@ def local_matrix(node: Node) -> tf.Mat4:
     return tf.compose([step_matrix(s) for s in node.transform])
 
 
-def resolve(scene: Scene, file: Path, meshes: MeshLibrary, name: str | None = None) -> ResolvedScene:
+def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
+            name: str | None = None) -> ResolvedScene:
     """Load meshes (through the shared library), compose matrices, choose programs.
 
     Every failure is a :class:`SceneError` naming the file and the JSON path.
@@ -186,7 +187,8 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary, name: str | None = No
 
 def _walk(scene: Scene, issues: list[Issue]) -> Iterator[tuple[str, Node, tf.Mat4]]:
     """Pre-order ``(path, node, world)``; each node composes its parent's matrix once."""
-    stack = [(f"objects[{i}]", n, tf.identity()) for i, n in reversed(list(enumerate(scene.objects)))]
+    stack = [(f"objects[{i}]", n, tf.identity())
+             for i, n in reversed(list(enumerate(scene.objects)))]
     while stack:
         path, node, parent = stack.pop()
         world = parent @ local_matrix(node)

@@ -12,7 +12,7 @@ import difflib
 import json
 import math
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -74,7 +74,7 @@ class Model(BaseModel):
         return data
 
 
-def _length(v: tuple[float, float, float]) -> float:
+def _length(v: Sequence[float]) -> float:
     return math.sqrt(sum(x * x for x in v))
 
 
@@ -306,7 +306,8 @@ def _step_tag(v: Any) -> str | None:
     if isinstance(v, dict):
         has = [k for k in _STEP_KEYS if k in v]
         return has[0] if len(has) == 1 and len(v) == 1 else None
-    for k, cls in zip(_STEP_KEYS, (Translate, Rotate, Scale, MatrixStep), strict=True):
+    classes: tuple[type[Model], ...] = (Translate, Rotate, Scale, MatrixStep)
+    for k, cls in zip(_STEP_KEYS, classes, strict=True):
         if isinstance(v, cls):
             return k
     return None
@@ -505,13 +506,14 @@ def _clean_loc(loc: tuple[int | str, ...], data: Any) -> tuple[int | str, ...]:
     those that exist in the JSON document."""
     out: list[int | str] = []
     node = data
-    for part in loc:
-        if isinstance(part, str) and ("[" in part or "-" in part and part not in _key_set(node)):
+    for k, part in enumerate(loc):
+        if isinstance(part, str) and ("[" in part or ("-" in part and part not in _key_set(node))):
             continue
-        if isinstance(node, dict) and part in node:
-            out.append(part)
-            node = node[part]
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+        if _is_tag(loc[:k], part):  # even when the JSON object has a key of that name
+            continue
+        in_dict = isinstance(node, dict) and part in node
+        in_list = isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node)
+        if in_dict or in_list:
             out.append(part)
             node = node[part]
         elif part in _TAGS and not (isinstance(node, dict) and part in node):
@@ -520,6 +522,21 @@ def _clean_loc(loc: tuple[int | str, ...], data: Any) -> tuple[int | str, ...]:
             out.append(part)
             node = None
     return tuple(out)
+
+
+def _is_tag(prev: tuple[int | str, ...], part: int | str) -> bool:
+    """Whether ``part`` is the tag pydantic inserts after a tagged union's own location
+    (``meshes.<name>``, ``materials.<name>.shader``, ``transform[i]``, a step's ``scale``),
+    which a JSON path must skip even when the object has a key of that name."""
+    if not isinstance(part, str) or part not in _TAGS:
+        return False
+    prev = tuple(p for p in prev if not (isinstance(p, str) and "[" in p))
+    return (
+        (len(prev) == 2 and prev[0] == "meshes")
+        or (len(prev) == 3 and prev[0] == "materials" and prev[2] == "shader")
+        or (len(prev) >= 2 and prev[-2] == "transform" and isinstance(prev[-1], int))
+        or (part in ("uniform", "axes") and prev[-1:] == ("scale",))
+    )
 
 
 def _key_set(node: Any) -> set[str]:
@@ -553,9 +570,7 @@ def _dedupe(issues: list[Issue]) -> list[Issue]:
 def _cross_references(scene: Scene) -> Iterator[Issue]:
     """What pydantic cannot see alone: names that refer to other parts of the file."""
     names: dict[str, str] = {}
-    count = 0
-    for path, node, depth in scene.walk():
-        count += 1
+    for count, (path, node, depth) in enumerate(scene.walk(), start=1):
         if count > MAX_NODES:
             yield Issue("objects", f"at most {MAX_NODES} objects in the whole tree")
             return
@@ -568,7 +583,8 @@ def _cross_references(scene: Scene) -> Iterator[Issue]:
             yield Issue(f"{path}.material", _unknown("material", node.material, scene.materials))
         if node.name is not None:
             if node.name in names:
-                yield Issue(f"{path}.name", f"duplicate name {node.name!r} (also {names[node.name]})")
+                yield Issue(f"{path}.name",
+                            f"duplicate name {node.name!r} (also {names[node.name]})")
             names[node.name] = path
 
 
@@ -587,7 +603,8 @@ def parse_scene(text: str | bytes, file: str = "<scene>") -> Scene:
             object_pairs_hook=_no_duplicates,
         )
     except json.JSONDecodeError as e:
-        raise SceneError(file, f"line {e.lineno}, column {e.colno}: invalid JSON: {e.msg}") from None
+        raise SceneError(file, f"line {e.lineno}, column {e.colno}: invalid JSON: {e.msg}") \
+            from None
     except (ValueError, RecursionError) as e:
         raise SceneError(file, f"invalid JSON: {e}") from None
     if not isinstance(data, dict):

@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 Mat4 = NDArray[np.float64]
 Mat3 = NDArray[np.float64]
@@ -28,7 +28,7 @@ Vec3 = NDArray[np.float64]
 DEGENERACY_TOL = 1e-12
 
 
-def vec3(v: Sequence[float]) -> Vec3:
+def vec3(v: ArrayLike) -> Vec3:
     """``v : 3 floats`` → ``(3,) float64``."""
     a = np.asarray(v, dtype=np.float64).reshape(3)
     return a
@@ -38,20 +38,20 @@ def identity() -> Mat4:
     return np.eye(4, dtype=np.float64)
 
 
-def translate(t: Sequence[float]) -> Mat4:
+def translate(t: ArrayLike) -> Mat4:
     """Translation by ``t : (3,)`` world units (as ``glm::translate(I, t)``)."""
     m = np.eye(4)
     m[:3, 3] = vec3(t)
     return m
 
 
-def scale(s: float | Sequence[float]) -> Mat4:
+def scale(s: float | ArrayLike) -> Mat4:
     """Scale by a number or per axis ``(sx, sy, sz)`` (as ``glm::scale(I, s)``)."""
     sv = np.full(3, float(s)) if isinstance(s, int | float) else vec3(s)
     return np.diag([*sv, 1.0])
 
 
-def rotate(angle_deg: float, axis: Sequence[float]) -> Mat4:
+def rotate(angle_deg: float, axis: ArrayLike) -> Mat4:
     """Right-handed rotation by ``angle_deg`` degrees about ``axis`` (as ``glm::rotate``).
 
     Rodrigues' formula: R = c·I + s·[k]× + (1 - c)·k kᵀ for the unit axis k.
@@ -95,11 +95,12 @@ def normal_matrix(model: Mat4) -> Mat3:
     m3 = model[:3, :3]
     if degeneracy(m3) < DEGENERACY_TOL:
         raise ValueError("singular model matrix: no normal matrix (a zero scale?)")
-    return np.linalg.inv(m3).T
+    inv: Mat3 = np.linalg.inv(m3).astype(np.float64)
+    return inv.T
 
 
 def look_at(
-    eye: Sequence[float], target: Sequence[float], up: Sequence[float]
+    eye: ArrayLike, target: ArrayLike, up: ArrayLike
 ) -> tuple[Mat4, bool]:
     """World → view matrix, as ``glm::lookAt(eye, target, up)``.
 
@@ -116,7 +117,7 @@ def look_at(
     f = f / fn  # forward, unit
     s = np.cross(f, u)  # side = forward × up
     fallback = False
-    if not np.linalg.norm(s) > 1e-9 * max(np.linalg.norm(u), 1e-300):
+    if not float(np.linalg.norm(s)) > 1e-9 * max(float(np.linalg.norm(u)), 1e-300):
         # up ∥ forward: take the world axis least aligned with forward (ties: x before y before z)
         axis = np.eye(3)[int(np.argmin(np.abs(f)))]
         s = np.cross(f, axis)
