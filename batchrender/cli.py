@@ -8,6 +8,7 @@ need them, so ``--help``, ``schema`` and ``validate`` start fast.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from collections.abc import Sequence
@@ -15,15 +16,21 @@ from pathlib import Path
 
 from . import __version__
 
-COMMANDS = ("render", "validate", "schema")
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
+#: Commands that live in their own modules: name → (module, one-line help). The module
+#: defines ``configure(parser)`` (arguments only: light imports) and ``run(args) -> int``;
+#: it is imported only when its command runs (or for the parser, when it is named).
+MODULE_COMMANDS: dict[str, tuple[str, str]] = {}
 
-def _parser() -> argparse.ArgumentParser:
+COMMANDS = ("render", "validate", "schema", *MODULE_COMMANDS)
+
+
+def _parser(command: str | None = None) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="batchrender",
         description="Render JSON scenes headlessly (moderngl on EGL) at several resolutions.",
-        epilog="Commands: render (the default), validate, schema. "
+        epilog=f"Commands: render (the default), {', '.join(COMMANDS[1:])}. "
                "Exit codes: 0 all rendered, 1 some scene or frame failed, 2 usage error or no "
                "OpenGL context.",
     )
@@ -43,6 +50,10 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("scenes", nargs="+", type=Path, metavar="SCENE")
 
     sub.add_parser("schema", help="print the scene format's JSON Schema")
+    for name, (module, help_text) in MODULE_COMMANDS.items():
+        sp = sub.add_parser(name, help=help_text)
+        if command == name:
+            importlib.import_module(module).configure(sp)
     return p
 
 
@@ -53,7 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     elif args_in and args_in[0].startswith("-") and args_in[0] not in ("-h", "--help",
                                                                         "--version"):
         args_in.insert(0, "render")  # `batchrender --size 64x64 x.json`
-    parser = _parser()
+    parser = _parser(args_in[0] if args_in else None)
     try:
         args = parser.parse_args(args_in)
     except SystemExit as e:
@@ -68,6 +79,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
     if args.command == "validate":
         return _validate(args.scenes)
+    if args.command in MODULE_COMMANDS:
+        run: int = importlib.import_module(MODULE_COMMANDS[args.command][0]).run(args)
+        return run
     return _render(args)
 
 

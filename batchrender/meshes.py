@@ -159,8 +159,8 @@ def parse_c_header(text: str, name: str = "<header>") -> tuple[NDArray[np.float3
         raise MeshError(
             f"{name}: {m.group(1)}[{declared}] declares {declared} floats but lists {len(values)}"
         )
-    if not np.all(np.isfinite(values)):
-        raise MeshError(f"{name}: non-finite value in {m.group(1)}")
+    if not np.all(np.abs(values) <= np.finfo(np.float32).max):  # also NaN; 1e39 is inf in f32
+        raise MeshError(f"{name}: non-finite value in {m.group(1)} (or beyond float32)")
     notes = [f"array {m.group(1)!r}"] + ([f"{len(arrays)} arrays: used the first"]
                                           if len(arrays) > 1 else [])
     stride = _header_stride(values, int(draw.group(1)) if draw else None, name)

@@ -334,8 +334,8 @@ class Node(Model):
     name: Annotated[str, Field(min_length=1, max_length=100)] | None = None
     mesh: str | None = None
     material: str | None = None
-    transform: list[Step] = Field(default_factory=list, max_length=64)
-    children: list[Node] = Field(default_factory=list, max_length=MAX_NODES)
+    transform: tuple[Step, ...] = Field(default=(), max_length=64)
+    children: tuple[Node, ...] = Field(default=(), max_length=MAX_NODES)
 
     @model_validator(mode="after")
     def _geometry(self) -> Node:
@@ -380,7 +380,7 @@ SizeText = Annotated[str, BeforeValidator(_size),
 class Render(Model):
     """How to render: sizes, background and the quality knobs (all opt-in)."""
 
-    sizes: list[SizeText] = Field(default_factory=lambda: ["640x480"], min_length=1,
+    sizes: tuple[SizeText, ...] = Field(default=("640x480",), min_length=1,
                                   max_length=MAX_SIZES)
     background: Color = (0.0, 0.0, 0.0)
     #: MSAA samples (0 or 1 = off); capped at the context's GL_MAX_SAMPLES, noted in the report
@@ -393,7 +393,7 @@ class Render(Model):
 
     @field_validator("sizes")
     @classmethod
-    def _sizes(cls, v: list[str]) -> list[str]:
+    def _sizes(cls, v: tuple[str, ...]) -> tuple[str, ...]:
         if len(set(v)) != len(v):
             raise PydanticCustomError("size", "each size may appear once", {})
         return v
@@ -409,10 +409,10 @@ class Scene(Model):
     schema_: str | None = Field(None, alias="$schema")
     version: Literal[1]
     camera: Camera
-    lights: list[PointLight] = Field(default_factory=list, max_length=MAX_LIGHTS)
+    lights: tuple[PointLight, ...] = Field(default=(), max_length=MAX_LIGHTS)
     meshes: dict[Name, MeshSpec] = Field(default_factory=dict, max_length=256)
     materials: dict[Name, Material] = Field(default_factory=dict, max_length=256)
-    objects: list[Node] = Field(min_length=1, max_length=MAX_NODES)
+    objects: tuple[Node, ...] = Field(min_length=1, max_length=MAX_NODES)
     render: Render = Field(default_factory=Render)
 
     model_config = ConfigDict(
@@ -545,16 +545,59 @@ def _key_set(node: Any) -> set[str]:
 
 def validate_scene(data: Any, file: str = "<scene>") -> Scene:
     """Parsed JSON → :class:`Scene`, or :class:`SceneError` listing every problem found."""
+    too_deep = _too_deep(data)
+    if too_deep:  # before pydantic, whose recursion limit would give a worse message
+        raise SceneError(file, [Issue(too_deep, f"objects nest at most {MAX_DEPTH} deep")])
     try:
         scene = Scene.model_validate(data)
     except ValidationError as e:
-        issues = [Issue(json_path(_clean_loc(tuple(err["loc"]), data)), _describe(err))
-                  for err in e.errors(include_url=False)]
+        issues = []
+        errors = e.errors(include_url=False)
+        locs = [tuple(err["loc"]) for err in errors]
+        for err in errors:
+            raw = tuple(err["loc"])
+            if err["type"] == "too_short" and any(o[: len(raw)] == raw and o != raw for o in locs):
+                continue  # a tuple whose items failed also counts as too short: say it once
+            loc = _clean_loc(raw, data)
+            issues.append(_short_array(loc, data) or Issue(json_path(loc), _describe(err)))
         raise SceneError(file, _dedupe(issues)) from None
     issues = list(_cross_references(scene))
     if issues:
         raise SceneError(file, issues)
     return scene
+
+
+def _too_deep(data: Any) -> str | None:
+    """The JSON path of the first object nested deeper than MAX_DEPTH, if any."""
+    if not isinstance(data, dict) or not isinstance(data.get("objects"), list):
+        return None
+    stack = [(f"objects[{i}]", n, 0) for i, n in enumerate(data["objects"])]
+    while stack:
+        path, node, depth = stack.pop()
+        if depth >= MAX_DEPTH:
+            return path
+        if isinstance(node, dict) and isinstance(node.get("children"), list):
+            stack += [(f"{path}.children[{i}]", c, depth + 1)
+                      for i, c in enumerate(node["children"])]
+    return None
+
+
+def _short_array(loc: tuple[int | str, ...], data: Any) -> Issue | None:
+    """A missing item past the end of a JSON array → "expected N items, got M" on the array.
+    (N is the smallest length that has the missing index; the tuples here are of 3 or 4.)"""
+    if not loc or not isinstance(loc[-1], int):
+        return None
+    parent: Any = data
+    for part in loc[:-1]:
+        try:
+            parent = parent[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    if not isinstance(parent, list) or loc[-1] < len(parent):
+        return None
+    want = 4 if loc[-1] == 3 else 3
+    noun = "rows" if parent and all(isinstance(x, list) for x in parent) else "numbers"
+    return Issue(json_path(loc[:-1]), f"expected {want} {noun}, got {len(parent)}")
 
 
 def _dedupe(issues: list[Issue]) -> list[Issue]:
@@ -626,4 +669,5 @@ def load_scene(path: Path) -> Scene:
 
 def json_schema() -> dict[str, Any]:
     """The JSON Schema of version 1, for editors (``"$schema"`` in a scene)."""
-    return Scene.model_json_schema(by_alias=True)
+    schema = Scene.model_json_schema(by_alias=True)
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema}

@@ -6,8 +6,10 @@ The built-in shaders live in the repository's ``shaders/`` (shipped inside the w
 (:mod:`batchrender.gpu`).
 
 Line numbers survive: the defines go after ``#version`` followed by ``#line 2 0``, and an
-``#include "x.glsl"`` becomes ``#line 1 k`` + the file + ``#line n 0``, so the driver's
-``k:line`` in an error message maps back to one file and its own line.
+``#include "x.glsl"`` becomes ``#line k·LINE_BASE+1 k`` + the file + ``#line n 0``, so the
+driver's ``k:line`` in an error message maps back to one file and its own line. The file is
+encoded in the line number too, because Mesa reports some errors (an undeclared identifier)
+with source string 0 but the right line.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ _INCLUDE = re.compile(r'^[ \t]*#[ \t]*include[ \t]+"([^"]+)"[ \t]*$')
 _VERSION = re.compile(r"^[ \t]*#[ \t]*version\b")
 MAX_SOURCE_BYTES = 1024 * 1024
 MAX_INCLUDES = 16
+#: included file k starts at line k·LINE_BASE + 1 (more lines than a MAX_SOURCE_BYTES file has)
+LINE_BASE = 10_000_000
 
 
 @cache
@@ -105,9 +109,9 @@ def _expand_lines(
             raise ShaderError(f"{path}:{n}: #include \"{m.group(1)}\": {e}") from None
         files.append(inc)
         k = len(files) - 1
-        out.append(f"#line 1 {k}")
+        out.append(f"#line {k * LINE_BASE + 1} {k}")
         out += _expand_lines(_read(inc).splitlines(), 1, k, inc, root, files, depth + 1)
-        out.append(f"#line {n + 1} {string}")
+        out.append(f"#line {string * LINE_BASE + n + 1} {string}")
     return out
 
 
@@ -124,6 +128,8 @@ def map_log(log: str, files: tuple[Path, ...]) -> list[str]:
         if not m:
             continue
         s, line, kind, msg = int(m.group(1)), int(m.group(2)), m.group(4).lower(), m.group(5)
+        if line > LINE_BASE:  # an included file's line: trust the file it encodes
+            s, line = divmod(line, LINE_BASE)
         where = files[s] if 0 <= s < len(files) else Path(f"<source {s}>")
         out.append(f"{where}:{line}: {kind}: {msg.strip()}")
     return out
