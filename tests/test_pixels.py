@@ -152,13 +152,19 @@ def test_four_spheres_fine_tessellation_matches_reference(gpu: Any) -> None:
 
 
 def test_four_spheres_course_tessellation_close_to_reference(gpu: Any) -> None:
-    m = _compare(scene_dict("lecture_1_four_spheres.json"), 320, 240, gpu)
-    # The course's 16 × 32 sphere is a polygon: sag 1 − cos(π/32) = 0.48 % of the radius,
-    # here r ≈ 42 px → up to 0.2 px inward, so a ring of pixels along each of the 4
-    # silhouettes (perimeter ≈ 260 px) may differ: bound 4 · 260 · 0.2 ≈ 200 px. Facet normals
-    # interpolate across 11.25° facets, which moves the h = 40 highlight by a few levels
-    # (measured: mean 0.5, p99 6, max 17): bounds mean < 1 and p99 ≤ 8 levels.
-    assert m["mismatch"] <= 200, m
+    scene = scene_dict("lecture_1_four_spheres.json")
+    m = _compare(scene, 320, 240, gpu)
+    # The course's 16 × 32 sphere is a polygon inscribed in the true sphere: its outline lies
+    # inside the circle by up to the sag 1 − cos(π/32) = 0.48 % of the radius, 2/3 of that on
+    # average. A pixel centre falls in that sliver with probability = its width, so about
+    # perimeter × mean width pixels differ per sphere; bound: twice that, for 4 spheres.
+    eye = np.array(scene["camera"]["eye"], float)
+    dist = np.linalg.norm(eye - np.array([2.5, 0, 0]))
+    r_px = math.tan(math.asin(1 / dist)) / math.tan(math.radians(30)) * 240 / 2  # ≈ 18 px
+    sag = 1 - math.cos(math.pi / 32)
+    assert m["mismatch"] <= 2 * 4 * (2 * math.pi * r_px) * (2 / 3 * sag * r_px) + 8, m
+    # Normals interpolated across 11.25° facets move the h = 40 highlight by a few levels
+    # (measured: mean 0.6, p99 5, max 23 in the highlight's steep flank): mean < 1, p99 ≤ 8.
     assert m["mean"] < 1.0 and m["p99"] <= 8, m
 
 
