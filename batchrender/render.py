@@ -23,8 +23,9 @@ from numpy.typing import NDArray
 
 from . import transforms as tf
 from .errors import LimitExceeded
-from .gpu import Gpu, Program, f32
-from .resolve import DrawItem, ResolvedScene
+from .gpu import Gpu, Program, f32, i32
+from .resolve import SPECULAR, DrawItem, ResolvedScene
+from .scene import MAX_PIXELS
 from .shaders import ProgramSpec
 
 
@@ -54,12 +55,14 @@ class Camera:
 
     Matrices: ``view : (4, 4) float64`` world → view (rotation only in float64 mode, whose
     world is eye-relative), ``projection : (4, 4) float64`` from ``fov_y`` and the frame's
-    aspect — never from the scene.
+    aspect — never from the scene; with ``reversed_z`` its depth row maps near → 1 and
+    far → 0 (:func:`~batchrender.transforms.perspective_reversed_z`, same x and y).
     """
 
-    def __init__(self, scene: ResolvedScene) -> None:
+    def __init__(self, scene: ResolvedScene, reversed_z: bool = False) -> None:
         cam = scene.scene.camera
         self.fov_y, self.near, self.far = cam.fov_y, cam.near, cam.far
+        self._perspective = tf.perspective_reversed_z if reversed_z else tf.perspective
         self.relative = scene.scene.render.precision == "float64"
         self.eye = tf.vec3(cam.eye)
         #: world-space origin of the uploaded coordinates: the eye, or 0 in float32 mode
@@ -84,34 +87,58 @@ class Camera:
         if aspect == self.aspect:
             return
         self.aspect = aspect
-        self.projection = tf.perspective(self.fov_y, aspect, self.near, self.far)
+        self.projection = self._perspective(self.fov_y, aspect, self.near, self.far)
         for cb in self._subscribers:
             cb(self)
 
 
 class _Binding:
-    """A program as one scene uses it: lights uploaded once, camera on every notification."""
+    """A program as one scene uses it: the scene's lights, and the camera on every
+    notification. Programs are shared by every scene that needs the same variant, so the
+    uniforms a program holds may be another scene's: :meth:`claim`, before each draw,
+    re-uploads this scene's when the program's last uploader (``Program.owner``) was not
+    this binding — once per switch, not per draw."""
 
     def __init__(self, program: Program, scene: ResolvedScene, camera: Camera) -> None:
         self.program = program
+        self.camera = camera
         p = program
         origin = camera.origin
         lights = scene.scene.lights
+        self._lights: list[tuple[str, bytes]] = [("lightCount", i32(len(lights)))]
         if lights:
-            attenuated = any(li.attenuated for li in lights)
-            # without attenuation arithmetic in the shader, fold the constant c into the colour
-            colors = [np.asarray(li.color) / (1.0 if attenuated else li.attenuation[0])
+            # a program without attenuation arithmetic (ATTENUATION 0, or a shader that does
+            # not read lightAttenuation) in a scene whose lights all have (c, 0, 0): fold
+            # att = 1/c into the colour
+            fold = not p.has("lightAttenuation") and not any(li.attenuated for li in lights)
+            colors = [np.asarray(li.color) / (li.attenuation[0] if fold else 1.0)
                       for li in lights]
-            p.set("lightPosition", f32([np.asarray(li.position) - origin for li in lights]))
-            p.set("lightColor", f32(colors))
-            p.set("lightAttenuation", f32([li.attenuation for li in lights]))
+            self._lights += [
+                ("lightPosition", f32([np.asarray(li.position) - origin for li in lights])),
+                ("lightColor", f32(colors)),
+                ("lightAttenuation", f32([li.attenuation for li in lights])),
+            ]
+        self._upload_lights()
         camera.subscribe(self.on_camera)
 
+    def _upload_lights(self) -> None:
+        for name, data in self._lights:
+            self.program.set(name, data)
+        self.program.owner = self
+
     def on_camera(self, camera: Camera) -> None:
+        if self.program.owner is not self:
+            self._upload_lights()
         p = self.program
         p.set("viewMatrix", tf.to_gl(camera.view))
         p.set("projectionMatrix", tf.to_gl(camera.projection))
         p.set("cameraPosition", f32(camera.eye - camera.origin))
+
+    def claim(self) -> Program:
+        """The program, holding this scene's lights and camera (re-uploaded if needed)."""
+        if self.program.owner is not self:
+            self.on_camera(self.camera)
+        return self.program
 
 
 @dataclass(frozen=True)
@@ -131,8 +158,7 @@ def _draws(scene: ResolvedScene, camera: Camera) -> list[_Draw]:
             normal = it.normal
         else:  # what a float32 GL program computes: float32 model, float32 inverse
             model = it.world
-            m3 = it.world[:3, :3].astype(np.float32)
-            normal = np.linalg.inv(m3).T.astype(np.float64)
+            normal = _float32_normal(it.world)
         m = it.material
         mat = (
             ("materialColor", f32(m.color)),
@@ -140,9 +166,25 @@ def _draws(scene: ResolvedScene, camera: Camera) -> list[_Draw]:
             ("materialDiffuse", f32(m.diffuse)),
             ("materialSpecular", f32(m.specular)),
             ("materialShininess", f32(m.shininess)),
+            # the all-effects program chooses these at run time (minimal ones compile them in)
+            ("specularModel", i32(SPECULAR.get(str(m.shader), 0))),
+            ("unlitMaterial", i32(int(m.shader == "constant"))),
         )
-        out.append(_Draw(it, tf.to_gl(model), tf.to_gl(normal), mat))
+        out.append(_Draw(it, tf.to_gl(model), tf.to_gl(tf.normal_for_gl(normal)), mat))
     return out
+
+
+def _float32_normal(world: tf.Mat4) -> tf.Mat3:
+    """inverse(mat3(model)) transposed, in float32 as a naive program computes it; where
+    float32 cannot represent it (a tiny scale rounds to a singular float32 matrix), the
+    float64 one — the naive mode emulates float32 rounding, not failures."""
+    m3 = world[:3, :3].astype(np.float32)
+    with np.errstate(all="ignore"):
+        try:
+            inv = np.linalg.inv(m3).T.astype(np.float64)
+        except np.linalg.LinAlgError:
+            inv = np.full((3, 3), np.nan)
+    return inv if np.isfinite(inv).all() else tf.normal_matrix(world)
 
 
 class SceneRenderer:
@@ -151,7 +193,7 @@ class SceneRenderer:
     def __init__(self, gpu: Gpu, scene: ResolvedScene) -> None:
         self.gpu = gpu
         self.scene = scene
-        self.camera = Camera(scene)
+        self.camera = Camera(scene, gpu.reversed_z)
         self._draws = _draws(scene, self.camera)
         self._bindings: dict[tuple[ProgramSpec, str], _Binding] = {}
         r = scene.scene.render
@@ -162,8 +204,14 @@ class SceneRenderer:
 
     def programs(self) -> None:
         """Compile (or fetch) every program this scene needs; raises the first ShaderError."""
+        self.gpu.activate()
         for d in self._draws:
             self._binding(d.item.program, "")
+
+    @property
+    def bound_programs(self) -> list[Program]:
+        """The programs set up for this scene so far (colour and id passes), for checks."""
+        return [b.program for b in self._bindings.values()]
 
     def _binding(self, spec: ProgramSpec, override: str) -> _Binding:
         key = (spec, override)
@@ -174,16 +222,23 @@ class SceneRenderer:
         return b
 
     def check_size(self, width: int, height: int) -> None:
+        """Refuse (:class:`LimitExceeded`) a frame larger than the context allows (a side
+        above ``GL_MAX_RENDERBUFFER_SIZE`` / ``GL_MAX_VIEWPORT_DIMS``) or, after
+        supersampling, more than ``MAX_PIXELS`` pixels."""
         k = self.supersample
         limit = self.gpu.info.max_size
+        what = f"{width}x{height}" + (f" × supersample {k}" if k > 1 else "")
         if width * k > limit or height * k > limit:
-            raise LimitExceeded(f"{width}x{height}" + (f" × supersample {k}" if k > 1 else "")
-                                + f" exceeds this context's maximum frame side of {limit}")
+            raise LimitExceeded(f"{what} exceeds this context's maximum frame side of {limit}")
+        if width * k * height * k > MAX_PIXELS:
+            raise LimitExceeded(f"{what} is {width * k * height * k} pixels; at most "
+                                f"{MAX_PIXELS} a frame")
 
     def render(self, width: int, height: int, *, ids: bool = False) -> Frame:
         """Draw and read back. The colour comes from an RGBA8 target (MSAA resolved and
         supersampling box-filtered as the scene asks); ``ids`` adds the object-id pass."""
         self.check_size(width, height)
+        self.gpu.activate()
         k = self.supersample
         t0 = time.perf_counter()
         rgba_gl = self._color_pass(width * k, height * k)
@@ -196,24 +251,37 @@ class SceneRenderer:
         return Frame(width, height, rgba, id_map, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
                      self.samples, k)
 
-    def _color_pass(self, w: int, h: int) -> moderngl.Framebuffer:
+    def render_float(self, width: int, height: int) -> NDArray[np.float32]:
+        """The colour pass into an RGBA float32 target, without 8-bit rounding, MSAA or
+        supersampling: ``(H, W, 4) float32``, top row first — what the shaders wrote, so a
+        NaN or infinity an 8-bit store would hide shows (tests, benchmarks)."""
+        self.check_size(width, height)
+        samples, self.samples = self.samples, 0
+        try:
+            fbo = self._color_pass(width, height, "float")
+        finally:
+            self.samples = samples
+        buf = np.empty((height, width, 4), dtype=np.float32)
+        fbo.read_into(buf, components=4, dtype="f4", alignment=1)
+        out: NDArray[np.float32] = buf[::-1].copy()
+        return out
+
+    def _color_pass(self, w: int, h: int, kind: str = "color") -> moderngl.Framebuffer:
         gpu, ctx = self.gpu, self.gpu.ctx
-        fbo = gpu.framebuffer("color", w, h, self.samples)
+        fbo = gpu.framebuffer(kind, w, h, self.samples)
         self.camera.set_frame(w, h)
-        fbo.use()
+        gpu.begin_pass(fbo, self.background)
         ctx.viewport = (0, 0, w, h)
-        ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.CULL_FACE)
-        fbo.clear(*self.background, depth=1.0)
         for d in self._draws:
-            p = self._binding(d.item.program, "").program
+            p = self._binding(d.item.program, "").claim()
             p.set("modelMatrix", d.model)
             p.set("normalMatrix", d.normal)
             for name, data in d.material:
                 p.set(name, data)
             gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
         if self.samples:
-            resolved = gpu.framebuffer("color", w, h, 0)
+            resolved = gpu.framebuffer(kind, w, h, 0)
             ctx.copy_framebuffer(resolved, fbo)
             fbo = resolved
         ctx.finish()
@@ -238,12 +306,10 @@ class SceneRenderer:
         gpu, ctx = self.gpu, self.gpu.ctx
         fbo = gpu.framebuffer("id", w, h)
         self.camera.set_frame(w, h)
-        fbo.use()
+        gpu.begin_pass(fbo, (0.0, 0.0, 0.0, 0.0))
         ctx.viewport = (0, 0, w, h)
-        ctx.enable(moderngl.DEPTH_TEST)
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         for d in self._draws:
-            p = self._binding(d.item.program, "id.frag").program
+            p = self._binding(d.item.program, "id.frag").claim()
             p.set("modelMatrix", d.model)
             p.set("normalMatrix", d.normal)
             p.set("objectId", f32(d.item.index + 1))
@@ -257,6 +323,11 @@ class SceneRenderer:
 def _box_down(img: NDArray[np.uint8], k: int) -> NDArray[np.uint8]:
     """(k·H, k·W, C) → (H, W, C): the mean of each k × k block, rounded to nearest."""
     h, w, c = img.shape[0] // k, img.shape[1] // k, img.shape[2]
-    s = img.reshape(h, k, w, k, c).sum(axis=(1, 3), dtype=np.uint32)
-    out: NDArray[np.uint8] = ((s + (k * k) // 2) // (k * k)).astype(np.uint8)
+    acc = np.zeros((h, w, c), np.uint16)  # k ≤ 4: at most 16 · 255, fits
+    for dy in range(k):  # k² strided adds: ~5× faster than a reshape-and-sum over 2 axes
+        for dx in range(k):
+            acc += img[dy::k, dx::k]
+    acc += (k * k) // 2  # round half up
+    acc //= k * k
+    out: NDArray[np.uint8] = acc.astype(np.uint8)
     return out

@@ -20,6 +20,7 @@ from .errors import Issue, SceneError
 from .meshes import MeshData, MeshError, MeshLibrary
 from .paths import UnsafePath, resolve_inside
 from .scene import (
+    MAX_LIGHTS,
     BuiltinMesh,
     CustomShader,
     Material,
@@ -34,6 +35,8 @@ from .scene import (
 from .shaders import ProgramSpec, shader_dir
 
 SPECULAR = {"lambert": 0, "phong": 1, "blinn": 2}
+#: the all-effects program: every effect chosen at run time (see material_program)
+ALL_EFFECTS = (("ALL_EFFECTS", 1), ("LIGHTS", MAX_LIGHTS), ("ATTENUATION", 1), ("SPECULAR", 3))
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,11 +67,14 @@ class Effects:
     specular: tuple[str, ...]  #: specular models in use, e.g. ("phong",)
     per_vertex: bool
     custom_shaders: bool
+    shaders: tuple[str, ...] = ()  #: built-in shading models drawn, e.g. ("constant", "phong")
+    all_effects: bool = False  #: every built-in material uses the all-effects program
 
     def as_dict(self) -> dict[str, object]:
         return {"lights": self.lights, "attenuation": self.attenuation,
                 "specular": list(self.specular), "per_vertex": self.per_vertex,
-                "custom_shaders": self.custom_shaders}
+                "custom_shaders": self.custom_shaders, "shaders": list(self.shaders),
+                "all_effects": self.all_effects}
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,13 +94,24 @@ class ResolvedScene:
         return tuple(dict.fromkeys(i.program for i in self.items))
 
 
-def material_program(scene: Scene, material: Material, base_dir: Path) -> ProgramSpec:
-    """The program a material needs, with only the effects this scene uses switched on."""
+def material_program(scene: Scene, material: Material, base_dir: Path,
+                     all_effects: bool = False) -> ProgramSpec:
+    """The program a material needs, with only the effects this scene uses switched on.
+
+    ``all_effects``: instead, the one program that does everything at run time — up to
+    MAX_LIGHTS lights (``lightCount``), attenuation always evaluated, the specular model
+    (none, phong, blinn: ``specularModel``) and constant (``unlitMaterial``) chosen per
+    draw; only the shading frequency stays compiled in. The same image, for measuring what
+    the minimal variants save (bench/effects.py). Custom shaders are never replaced.
+    """
     sh = material.shader
     if isinstance(sh, CustomShader):
         return ProgramSpec(resolve_inside(base_dir, sh.vertex),
                            resolve_inside(base_dir, sh.fragment), (), base_dir.resolve())
     d = shader_dir()
+    if all_effects:
+        return ProgramSpec(d / "lit.vert", d / "lit.frag",
+                           (*ALL_EFFECTS, ("PER_VERTEX", int(material.shading == "vertex"))), d)
     if sh == "constant":
         return ProgramSpec(d / "constant.vert", d / "constant.frag", (), d)
     defines = (
@@ -123,8 +140,10 @@ def local_matrix(node: Node) -> tf.Mat4:
 
 
 def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
-            name: str | None = None) -> ResolvedScene:
-    """Load meshes (through the shared library), compose matrices, choose programs.
+            name: str | None = None, *, all_effects: bool = False) -> ResolvedScene:
+    """Load meshes (through the shared library), compose matrices, choose programs
+    (``all_effects``: the all-effects program for every built-in material, see
+    :func:`material_program`).
 
     Every failure is a :class:`SceneError` naming the file and the JSON path.
     """
@@ -146,7 +165,7 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
     programs: dict[str, ProgramSpec] = {}
     for key, mat in scene.materials.items():
         try:
-            programs[key] = material_program(scene, mat, base)
+            programs[key] = material_program(scene, mat, base, all_effects)
         except UnsafePath as e:
             issues.append(Issue(f"materials.{key}.shader", str(e)))
     try:
@@ -180,6 +199,9 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
         specular=specular,
         per_vertex=any(i.material.shading == "vertex" for i in items),
         custom_shaders=any(isinstance(i.material.shader, CustomShader) for i in items),
+        shaders=tuple(sorted({i.material.shader for i in items
+                              if isinstance(i.material.shader, str)})),
+        all_effects=all_effects,
     )
     return ResolvedScene(name or file.stem, str(file), base, scene, tuple(items), tuple(names),
                          view, effects, tuple(notes))
@@ -192,8 +214,9 @@ def _walk(scene: Scene, issues: list[Issue]) -> Iterator[tuple[str, Node, tf.Mat
     while stack:
         path, node, parent = stack.pop()
         world = parent @ local_matrix(node)
-        if not tf.is_finite(world):
-            issues.append(Issue(f"{path}.transform", "the world matrix overflows (not finite)"))
+        if not tf.fits_float32(world):
+            issues.append(Issue(f"{path}.transform", "the world matrix overflows (entries "
+                                "beyond float32's ±3.4e38, which the GPU uses)"))
             continue
         if tf.degeneracy(world[:3, :3]) < tf.DEGENERACY_TOL:
             issues.append(Issue(f"{path}.transform",

@@ -435,15 +435,38 @@ class Scene(Model):
 
 
 # ---- loading ----------------------------------------------------------------------------------
-def _reject_constant(name: str) -> float:
-    raise ValueError(f"{name} is not valid JSON (numbers must be finite)")
+class _NonFinite:
+    """Stands in for ``NaN``, ``Infinity`` or an overflowing literal while parsing, so that
+    the error can name its JSON path (found by :func:`_non_finite` afterwards)."""
+
+    def __init__(self, message: str) -> None:
+        self.message = message
 
 
-def _finite_float(text: str) -> float:
+def _reject_constant(name: str) -> _NonFinite:
+    return _NonFinite(f"{name} is not valid JSON (numbers must be finite)")
+
+
+def _finite_float(text: str) -> float | _NonFinite:
     v = float(text)
     if not math.isfinite(v):
-        raise ValueError(f"number {text} is out of range (not a finite double)")
+        return _NonFinite(f"number {text} is out of range (not a finite double)")
     return v
+
+
+def _non_finite(data: Any) -> list[Issue]:
+    """Every :class:`_NonFinite` in parsed JSON, with its JSON path (iterative: any depth)."""
+    found: list[Issue] = []
+    stack: list[tuple[tuple[int | str, ...], Any]] = [((), data)]
+    while stack:
+        loc, v = stack.pop()
+        if isinstance(v, _NonFinite):
+            found.append(Issue(json_path(loc), v.message))
+        elif isinstance(v, dict):
+            stack.extend(((*loc, k), x) for k, x in reversed(v.items()))
+        elif isinstance(v, list):
+            stack.extend(((*loc, i), x) for i, x in reversed(list(enumerate(v))))
+    return found
 
 
 def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
@@ -650,6 +673,9 @@ def parse_scene(text: str | bytes, file: str = "<scene>") -> Scene:
             from None
     except (ValueError, RecursionError) as e:
         raise SceneError(file, f"invalid JSON: {e}") from None
+    bad = _non_finite(data)
+    if bad:
+        raise SceneError(file, bad)
     if not isinstance(data, dict):
         raise SceneError(file, "expected a JSON object at the top level")
     return validate_scene(data, file)

@@ -148,12 +148,50 @@ def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> Mat
     return m
 
 
+def perspective_reversed_z(fov_y_deg: float, aspect: float, near: float, far: float) -> Mat4:
+    """View → clip for a ``[0, 1]`` clip depth with near → 1 and far → 0 ("reversed Z").
+
+    For ``glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)`` with a float32 depth buffer, clear
+    0 and ``GL_GREATER``. The x, y and w rows are those of :func:`perspective` (the same
+    image); only depth differs: ``depth = z_clip / w = near·(far + z) / ((far - near)·(-z))``,
+    about ``near / distance``, which a float keeps to 2⁻²⁴ *relative* precision at every
+    distance (a fixed-point or ``1 - near/distance`` depth loses it far from the eye).
+    """
+    m = perspective(fov_y_deg, aspect, near, far)
+    # z_clip = A·z + B with A·(-near) + B = near (depth 1) and A·(-far) + B = 0 (depth 0)
+    m[2, 2] = near / (far - near)
+    m[2, 3] = far * near / (far - near)
+    return m
+
+
 def to_gl(m: NDArray[np.float64]) -> bytes:
-    """A math-order float64 matrix → column-major float32 bytes for a GLSL ``mat3``/``mat4``."""
-    if not np.all(np.isfinite(m)):
-        raise ValueError("non-finite matrix")
+    """A math-order float64 matrix → column-major float32 bytes for a GLSL ``mat3``/``mat4``.
+    Refuses (ValueError) a matrix that is not finite in float32."""
+    if not fits_float32(m):
+        raise ValueError("non-finite matrix (or beyond float32's range)")
     return np.ascontiguousarray(m.T, dtype=np.float32).tobytes()
 
 
 def is_finite(*arrays: NDArray[np.float64]) -> bool:
     return all(bool(np.all(np.isfinite(a))) for a in arrays)
+
+
+FLOAT32_MAX = float(np.finfo(np.float32).max)  #: 3.4e38
+
+
+def fits_float32(m: NDArray[np.float64]) -> bool:
+    """Finite, and finite once rounded to float32 (what GLSL receives)."""
+    return bool(np.all(np.isfinite(m)) and np.all(np.abs(m) <= FLOAT32_MAX))
+
+
+def normal_for_gl(n: Mat3) -> Mat3:
+    """The normal matrix as uploaded: ``n`` times a power of two that puts its largest entry
+    in [0.5, 1) when that entry lies outside [2⁻⁶⁰, 2⁶⁰] — a scale of 1e-50 has normal-matrix
+    entries of 1e50, beyond float32. Normals are re-normalised in the shader, so a positive
+    factor changes no normal; a power of two changes only exponents (exact)."""
+    big = float(np.abs(n).max())
+    if 2.0**-60 <= big <= 2.0**60:
+        return n
+    _, e = math.frexp(big)  # big = mantissa · 2^e, mantissa in [0.5, 1)
+    out: Mat3 = np.ldexp(n, -e)
+    return out

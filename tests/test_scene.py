@@ -56,7 +56,7 @@ def error_of(data: dict[str, Any]) -> str:
 def test_shipped_lecture_scene_loads() -> None:
     scene = load_scene(SCENES / "lecture_1_four_spheres.json")
     assert [o.name for o in scene.objects] == ["east", "west", "north", "south"]
-    assert scene.camera.eye == (0.0, 9.0, 0.0) and scene.camera.up == (0.0, 0.0, -1.0)
+    assert scene.camera.eye == (0.0, 11.5, 0.0) and scene.camera.up == (0.0, 0.0, -1.0)
     assert scene.render.size_tuples == [(640, 480), (1920, 1080), (1080, 1920), (800, 800)]
     assert scene.materials["phong40"].shininess == 40.0
     assert scene.schema_ == "../docs/scene.schema.json"
@@ -387,15 +387,15 @@ def test_absurd_nesting_is_a_scene_error_not_a_crash(levels: int) -> None:
 
 # ---- JSON text: what Python's json module would accept but a scene may not -------------------
 TEXT_CASES = [
-    ("nan", '{"version": NaN}', "invalid JSON: NaN is not valid JSON (numbers must be finite)"),
+    ("nan", '{"version": NaN}', "version: NaN is not valid JSON (numbers must be finite)"),
     ("infinity", '{"version": Infinity}',
-     "invalid JSON: Infinity is not valid JSON (numbers must be finite)"),
+     "version: Infinity is not valid JSON (numbers must be finite)"),
     ("minus-infinity", '{"version": -Infinity}',
-     "invalid JSON: -Infinity is not valid JSON (numbers must be finite)"),
+     "version: -Infinity is not valid JSON (numbers must be finite)"),
     ("1e400", '{"version": 1e400}',
-     "invalid JSON: number 1e400 is out of range (not a finite double)"),
+     "version: number 1e400 is out of range (not a finite double)"),
     ("minus-1e400", '{"version": -1e400}',
-     "invalid JSON: number -1e400 is out of range (not a finite double)"),
+     "version: number -1e400 is out of range (not a finite double)"),
     ("duplicate-key", '{"version": 1, "camera": {}, "version": 1}',
      "invalid JSON: duplicate key 'version'"),
     ("duplicate-nested-key", '{"camera": {"eye": [0, 0, 1], "eye": [0, 0, 2]}}',
