@@ -1,18 +1,39 @@
-"""Files: PNG frames and JSON documents, written atomically (temp file + rename)."""
+"""Files: PNG frames and JSON documents, written atomically (temp file + rename).
+
+PNG encoding (the measurements behind these choices: ``bench/encoders.py`` and the README's
+"Throughput" section). A frame is stored as 8-bit RGB (or RGBA), filter type 0 on every row
+(the sub/up filters made rendered frames 4–30 % smaller for ≈ 25 % more time, about what one
+more zlib level buys), in one zlib stream at ``level`` 0–9:
+
+- ``zlib-ng`` (the `zlib-ng` package, zlib-ng's deflate): the default when installed;
+  ≈ 2.5 ms for a 1920×1080 frame at level 2, and it releases the GIL while deflating;
+- ``pillow``: the fallback when zlib-ng is missing, at the same zlib level (≈ 6× slower).
+
+Both are lossless; the tests decode every encoder's output with Pillow and compare exactly.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import os
+import struct
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-DEFAULT_PNG_LEVEL = 1  # zlib level: see bench/throughput.py for the measurement behind it
+#: zlib level. 2: smaller files than Pillow's level 1 at 1/6 of its time; level 1 is 14 %
+#: faster but 37 % larger (bench/encoders.py, the shipped scenes at five sizes)
+DEFAULT_PNG_LEVEL = 2
+
+Encoder = Literal["zlib-ng", "pillow"]
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_COLOR_TYPE = {3: 2, 4: 6}  #: channels → PNG colour type (2 truecolour, 6 truecolour + alpha)
+_MAX_CHUNK = 1 << 30  #: IDAT payload per chunk (the format allows up to 2³¹ − 1)
+_BAND_BYTES = 1 << 18  #: rows handed to zlib-ng at a time
 
 
 def atomic_write(path: Path, data: bytes) -> None:
@@ -28,20 +49,96 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-def encode_png(rgb: NDArray[np.uint8], level: int = DEFAULT_PNG_LEVEL) -> bytes:
-    """``rgb : (H, W, 3|4) uint8`` (any strides) → PNG bytes, lossless."""
+def png_encoder() -> Encoder:
+    """The encoder :func:`encode_png` uses by default here: zlib-ng when importable."""
+    try:
+        import zlib_ng.zlib_ng  # noqa: F401
+    except ImportError:
+        return "pillow"
+    return "zlib-ng"
+
+
+def encode_png(rgb: NDArray[np.uint8], level: int = DEFAULT_PNG_LEVEL, *,
+               encoder: Encoder | None = None) -> bytes:
+    """``rgb : (H, W, 3|4) uint8``, top row first, any strides (flipped or channel-sliced
+    views of a readback buffer are fine) → PNG bytes, lossless, at zlib ``level`` 0–9.
+
+    ``encoder`` forces one (``"zlib-ng"`` raises ImportError when it is not installed);
+    by default it is :func:`png_encoder`.
+    """
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] not in _COLOR_TYPE:
+        raise ValueError(f"expected an (H, W, 3|4) uint8 image, got {rgb.shape} {rgb.dtype}")
+    if rgb.shape[0] < 1 or rgb.shape[1] < 1:
+        raise ValueError(f"an image needs at least one pixel, got {rgb.shape[1]}x{rgb.shape[0]}")
+    if not 0 <= level <= 9:
+        raise ValueError(f"PNG level must be 0-9, got {level}")
+    if (encoder or png_encoder()) == "zlib-ng":
+        return _encode_zlib_ng(rgb, level)
+    return _encode_pillow(rgb, level)
+
+
+def _copy_pixels(dst: NDArray[np.uint8], src: NDArray[np.uint8]) -> None:
+    """``dst[...] = src`` for (H, W, C) arrays whose rows are contiguous in ``dst``.
+
+    When ``src``'s pixels are packed (a C-contiguous image or a row-flipped view of one),
+    numpy copies whole rows; otherwise (an RGB view of RGBA, pixel stride 4) one strided
+    pass per channel, which runs ≈ 4× faster than numpy's 3-byte inner loops.
+    """
+    c = src.shape[2]
+    if src.strides[2] == 1 and src.strides[1] == c:
+        dst[...] = src
+    else:
+        for k in range(c):
+            dst[..., k] = src[..., k]
+
+
+def _chunk(kind: bytes, data: bytes | memoryview, crc32: Any) -> bytes:
+    """length (big-endian u32) · type · data · CRC-32 of type and data."""
+    return (struct.pack(">I", len(data)) + kind + bytes(data)
+            + struct.pack(">I", crc32(data, crc32(kind)) & 0xFFFFFFFF))
+
+
+def _encode_zlib_ng(img: NDArray[np.uint8], level: int) -> bytes:
+    from zlib_ng import zlib_ng
+
+    h, w, c = img.shape
+    # the zlib stream's input: per row, the filter-type byte (0 = none), then the pixels;
+    # fed in bands of rows through one small reused buffer (cache-sized: ≈ 15 % faster than
+    # one frame-sized buffer, and no frame-sized allocation per PNG)
+    band = max(1, min(h, _BAND_BYTES // (1 + w * c)))
+    rows = np.empty((band, 1 + w * c), dtype=np.uint8)
+    rows[:, 0] = 0
+    z = zlib_ng.compressobj(level)
+    parts = []
+    for y in range(0, h, band):
+        n = min(band, h - y)
+        _copy_pixels(rows[:n, 1:].reshape(n, w, c), img[y:y + n])
+        parts.append(z.compress(rows[:n]))
+    parts.append(z.flush())
+    data = memoryview(b"".join(parts))
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, _COLOR_TYPE[c], 0, 0, 0)  # 8 bit, no interlace
+    parts = [PNG_SIGNATURE, _chunk(b"IHDR", ihdr, zlib_ng.crc32)]
+    parts += [_chunk(b"IDAT", data[i:i + _MAX_CHUNK], zlib_ng.crc32)
+              for i in range(0, len(data), _MAX_CHUNK)]
+    parts.append(_chunk(b"IEND", b"", zlib_ng.crc32))
+    return b"".join(parts)
+
+
+def _encode_pillow(img: NDArray[np.uint8], level: int) -> bytes:
     import io
 
     from PIL import Image
 
-    arr = np.ascontiguousarray(rgb)
-    mode = {3: "RGB", 4: "RGBA"}[arr.shape[2]]
+    packed = np.empty(img.shape, dtype=np.uint8)
+    _copy_pixels(packed, img)
     buf = io.BytesIO()
-    Image.fromarray(arr, mode).save(buf, format="PNG", compress_level=level)
+    Image.fromarray(packed).save(
+        buf, format="PNG", compress_level=level)
     return buf.getvalue()
 
 
 def write_png(path: Path, rgb: NDArray[np.uint8], level: int = DEFAULT_PNG_LEVEL) -> None:
+    """Encode with :func:`encode_png` and write atomically."""
     atomic_write(path, encode_png(rgb, level))
 
 

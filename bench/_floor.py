@@ -1,0 +1,227 @@
+"""The floor: the leanest moderngl program that draws the benchmark's frames and writes them.
+
+    python bench/_floor.py --out DIR [--encoder zlib-ng|fpng] [--size WxH ...] DRAWLIST.npz...
+
+One program for every material (constant, Lambert, Phong or Blinn chosen by a uniform),
+one vertex buffer per mesh, framebuffers and readback buffers reused per size, RGB read
+back straight into a numpy buffer — top row first, because the projection flips y (so no
+flip and no RGBA→RGB copy) — and the fastest lossless encoder measured in
+bench/encoders.py, written with a plain ``open().write()``. It imports only moderngl,
+numpy and the encoder (not batchrender): the draw lists come from ``_common.export_drawlist``.
+
+Prints one JSON line: frames, summed ms per phase, and the wall-clock time (ns) at which the
+first PNG was written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import struct
+import time
+from pathlib import Path
+from typing import Any
+
+import moderngl
+import numpy as np
+
+VERTEX = """
+#version 330 core
+layout(location = 0) in vec3 in_position;
+layout(location = 1) in vec3 in_normal;
+uniform mat4 model;
+uniform mat3 normal_matrix;
+uniform mat4 view_projection;
+out vec3 v_world;
+out vec3 v_normal;
+void main() {
+    vec4 world = model * vec4(in_position, 1.0);
+    v_world = world.xyz;
+    v_normal = normal_matrix * in_normal;
+    gl_Position = view_projection * world;
+}
+"""
+
+FRAGMENT = """
+#version 330 core
+in vec3 v_world;
+in vec3 v_normal;
+uniform int mode;  // 0 constant, 1 Lambert, 2 Phong, 3 Blinn
+uniform vec3 color;
+uniform float ambient, diffuse, specular, shininess;
+uniform vec3 eye;
+uniform int light_count;
+uniform vec3 light_position[8];
+uniform vec3 light_color[8];
+uniform vec3 light_attenuation[8];
+out vec4 frag;
+void main() {
+    if (mode == 0) { frag = vec4(color, 1.0); return; }
+    vec3 n = normalize(v_normal);
+    vec3 v = normalize(eye - v_world);
+    vec3 c = ambient * color;
+    for (int i = 0; i < light_count; ++i) {
+        vec3 d = light_position[i] - v_world;
+        float dist = length(d);
+        vec3 l = d / dist;
+        vec3 k = light_attenuation[i];
+        float att = 1.0 / (k.x + k.y * dist + k.z * dist * dist);
+        float nl = dot(n, l);
+        if (nl <= 0.0) continue;
+        c += diffuse * nl * color * light_color[i] * att;
+        if (mode >= 2) {
+            float s = mode == 2 ? max(dot(reflect(-l, n), v), 0.0)
+                                : max(dot(n, normalize(l + v)), 0.0);
+            c += specular * pow(s, shininess) * light_color[i] * att;
+        }
+    }
+    frag = vec4(clamp(c, 0.0, 1.0), 1.0);
+}
+"""
+
+
+def perspective_flipped(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """OpenGL perspective with y negated: row 0 of the framebuffer is the image's top row."""
+    f = 1.0 / math.tan(math.radians(fov_y) / 2)
+    return np.array([[f / aspect, 0, 0, 0],
+                     [0, -f, 0, 0],
+                     [0, 0, (far + near) / (near - far), 2 * far * near / (near - far)],
+                     [0, 0, -1, 0]], dtype=np.float64)
+
+
+def gl_bytes(m: np.ndarray) -> bytes:
+    return np.asarray(m, dtype=np.float32).T.tobytes()  # GL reads column-major
+
+
+class Encoder:
+    """PNG bytes from a contiguous (H, W, 3) top-first image."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._rows: dict[tuple[int, int], np.ndarray] = {}
+        if name == "fpng":
+            import fpng
+
+            self._fpng = fpng
+        else:
+            from zlib_ng import zlib_ng
+
+            self._z = zlib_ng
+
+    def __call__(self, img: np.ndarray) -> bytes:
+        if self.name == "fpng":
+            return bytes(self._fpng.from_ndarray(img))
+        h, w, _ = img.shape
+        rows = self._rows.get((h, w))
+        if rows is None:  # filter byte 0 per row, set once; pixels copied in per frame
+            rows = self._rows[(h, w)] = np.zeros((h, 1 + 3 * w), dtype=np.uint8)
+        rows[:, 1:] = img.reshape(h, 3 * w)
+        z = self._z
+        def chunk(kind: bytes, data: bytes) -> bytes:
+            return struct.pack(">I", len(data)) + kind + data + struct.pack(
+                ">I", z.crc32(data, z.crc32(kind)))
+        return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+                + chunk(b"IDAT", z.compress(rows, 1)) + chunk(b"IEND", b""))
+
+
+class Floor:
+    def __init__(self, encoder: str) -> None:
+        self.ctx = moderngl.create_context(standalone=True, backend="egl")
+        self.prog = self.ctx.program(vertex_shader=VERTEX, fragment_shader=FRAGMENT)
+        self.encode = Encoder(encoder)
+        self.fbos: dict[tuple[int, int, int], moderngl.Framebuffer] = {}
+        self.buffers: dict[tuple[int, int], np.ndarray] = {}
+        self.t = {"draw": 0.0, "readback": 0.0, "encode": 0.0, "write": 0.0}
+        self.frames = 0
+        self.first_png_ns: int | None = None
+
+    def fbo(self, w: int, h: int, samples: int) -> moderngl.Framebuffer:
+        key = (w, h, samples)
+        if key not in self.fbos:
+            self.fbos[key] = self.ctx.framebuffer(
+                [self.ctx.renderbuffer((w, h), 4, samples=samples)],
+                self.ctx.depth_renderbuffer((w, h), samples=samples))
+        return self.fbos[key]
+
+    def load(self, path: Path) -> dict[str, Any]:
+        z = np.load(path)
+        meta = json.loads(str(z["meta"]))
+        n_meshes = sum(k.startswith("mesh") for k in z.files)
+        vaos = [self.ctx.vertex_array(self.prog, [(self.ctx.buffer(z[f"mesh{i}"].tobytes()),
+                                                   "3f 3f", "in_position", "in_normal")])
+                for i in range(n_meshes)]
+        meta.update(vaos=vaos, world=z["world"], normal=z["normal"], view=z["view"])
+        return meta
+
+    def render(self, sc: dict[str, Any], w: int, h: int, out: Path) -> None:
+        ctx, p = self.ctx, self.prog
+        samples = min(int(sc["msaa"]), ctx.max_samples) if sc["msaa"] > 1 else 0
+        t0 = time.perf_counter()
+        fbo = self.fbo(w, h, samples)
+        fbo.use()
+        ctx.viewport = (0, 0, w, h)
+        ctx.enable(moderngl.DEPTH_TEST)
+        fbo.clear(*sc["background"], 1.0, depth=1.0)
+        cam = sc["camera"]
+        vp = perspective_flipped(cam["fov_y"], w / h, cam["near"], cam["far"]) @ sc["view"]
+        p["view_projection"].write(gl_bytes(vp))
+        p["eye"].value = tuple(cam["eye"])
+        lights = sc["lights"]
+        p["light_count"].value = len(lights)
+        for name, key in (("light_position", "position"), ("light_color", "color"),
+                          ("light_attenuation", "attenuation")):
+            arr = np.ones((8, 3), dtype=np.float32)  # the uniform arrays hold 8 lights
+            arr[:len(lights)] = [li[key] for li in lights]
+            p[name].write(arr.tobytes())
+        for i, it in enumerate(sc["items"]):
+            p["model"].write(gl_bytes(sc["world"][i]))
+            p["normal_matrix"].write(gl_bytes(sc["normal"][i]))
+            p["mode"].value = it["mode"]
+            p["color"].value = tuple(it["color"])
+            for k in ("ambient", "diffuse", "specular", "shininess"):
+                p[k].value = it[k]
+            sc["vaos"][it["mesh"]].render(moderngl.TRIANGLES)
+        if samples:
+            resolved = self.fbo(w, h, 0)
+            ctx.copy_framebuffer(resolved, fbo)
+            fbo = resolved
+        ctx.finish()
+        t1 = time.perf_counter()
+        buf = self.buffers.get((w, h))
+        if buf is None:
+            buf = self.buffers[(w, h)] = np.empty((h, w, 3), dtype=np.uint8)
+        fbo.read_into(buf, components=3, alignment=1)
+        t2 = time.perf_counter()
+        png = self.encode(buf)
+        t3 = time.perf_counter()
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_bytes(png)
+        t4 = time.perf_counter()
+        if self.first_png_ns is None:
+            self.first_png_ns = time.time_ns()
+        for k, a, b in (("draw", t0, t1), ("readback", t1, t2), ("encode", t2, t3),
+                        ("write", t3, t4)):
+            self.t[k] += (b - a) * 1e3
+        self.frames += 1
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("drawlists", nargs="+", type=Path)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--size", action="append", required=True)
+    ap.add_argument("--encoder", default="zlib-ng", choices=("zlib-ng", "fpng"))
+    a = ap.parse_args()
+    floor = Floor(a.encoder)
+    sizes = [tuple(int(v) for v in s.split("x")) for s in a.size]
+    for path in a.drawlists:
+        sc = floor.load(path)
+        for w, h in sizes:
+            floor.render(sc, w, h, a.out / sc["name"] / f"{w}x{h}.png")
+    print(json.dumps({"frames": floor.frames, "ms": floor.t, "first_png_ns": floor.first_png_ns,
+                      "renderer": floor.ctx.info["GL_RENDERER"]}))
+
+
+if __name__ == "__main__":
+    main()
