@@ -18,15 +18,18 @@ that frame, and the rest of the batch goes on.
 
 from __future__ import annotations
 
+import os
 import re
 import time
 import traceback
+import zlib
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from . import __version__
+from .check import FrameMeasurer
 from .errors import BatchrenderError
 from .meshes import MeshLibrary
 from .output import DEFAULT_PNG_LEVEL, write_json, write_png
@@ -55,6 +58,9 @@ class FrameRecord:
     samples: int = 0  #: MSAA samples used
     supersample: int = 1
     gl_renderer: str | None = None
+    measure_ms: float | None = None  #: id pass + silhouette measures (None: --no-check)
+    #: every visible object's silhouette (batchrender.check.Silhouette as a dict), or None
+    silhouettes: list[dict[str, Any]] | None = None
 
 
 @dataclass
@@ -70,6 +76,7 @@ class SceneRecord:
     programs: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     frames: list[FrameRecord] = field(default_factory=list)
+    check: dict[str, Any] | None = None  #: the resolution check (batchrender.check.SceneCheck)
 
 
 @dataclass(frozen=True)
@@ -100,16 +107,21 @@ class BatchResult:
 
     @property
     def ok(self) -> bool:
-        return all(s.status == "ok" for s in self.scenes)
+        """Every scene rendered at every size, and no resolution check failed."""
+        return all(s.status == "ok" and (s.check is None or s.check["status"] != "failed")
+                   for s in self.scenes)
 
     def summary(self) -> dict[str, int]:
         frames = self.frames
+        checked = [s.check for s in self.scenes if s.check is not None]
         return {
             "scenes": len(self.scenes),
             "scenes_failed": sum(s.status != "ok" for s in self.scenes),
             "frames": len(frames),
             "frames_ok": sum(f.status == "ok" for f in frames),
             "frames_failed": sum(f.status != "ok" for f in frames),
+            "scenes_checked": len(checked),
+            "checks_failed": sum(len(c["failures"]) for c in checked),
         }
 
     def as_dict(self) -> dict[str, Any]:
@@ -139,8 +151,28 @@ def scene_names(files: Sequence[Path]) -> list[str]:
     return out
 
 
-def plan(files: Sequence[Path], sizes: Sequence[str] | None, meshes: MeshLibrary) -> Plan:
-    """Validate and resolve every scene (no GL) and list its (scene, size) tasks in order."""
+def shard_of(file: str | Path, size: str, shards: int) -> int:
+    """The shard, 1 … ``shards``, that renders (``file``, ``size``): a hash of the pair alone
+    (the file's normalised path as given, and the size), so a pair's shard never depends on
+    which other pairs the batch holds. Every job of a split run must name the files alike."""
+    key = f"{os.path.normpath(file)}\0{size}".replace(os.sep, "/")
+    return zlib.crc32(key.encode()) % shards + 1
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """``"K/N"`` with 1 ≤ K ≤ N → ``(K, N)``; raises ValueError saying what was expected."""
+    m = re.fullmatch(r"\s*(\d+)\s*/\s*(\d+)\s*", text)
+    if not m or not 1 <= int(m.group(1)) <= int(m.group(2)) <= 10_000:
+        raise ValueError(f"expected K/N with 1 ≤ K ≤ N ≤ 10000, such as 2/4, got {text!r}")
+    return int(m.group(1)), int(m.group(2))
+
+
+def plan(files: Sequence[Path], sizes: Sequence[str] | None, meshes: MeshLibrary,
+         shard: tuple[int, int] | None = None) -> Plan:
+    """Validate and resolve every scene (no GL) and list its (scene, size) tasks in order.
+
+    ``shard = (k, n)`` keeps only the pairs :func:`shard_of` assigns to shard k of n.
+    """
     from .resolve import resolve
 
     override = [f"{w}x{h}" for w, h in (parse_size(s) for s in sizes)] if sizes else None
@@ -159,7 +191,8 @@ def plan(files: Sequence[Path], sizes: Sequence[str] | None, meshes: MeshLibrary
         rec.programs = [p.label for p in r.programs]
         rec.notes = list(r.notes)
         resolved[name] = r
-        tasks += [Task(str(file), name, s) for s in rec.sizes]
+        tasks += [Task(str(file), name, s) for s in rec.sizes
+                  if shard is None or shard_of(file, s, shard[1]) == shard[0]]
     return Plan(scenes, tasks, resolved)
 
 
@@ -167,15 +200,19 @@ class Worker:
     """Renders tasks on one GL context, caching scenes, meshes and GPU resources for its life.
 
     ``resolved`` seeds the scene cache (the in-process worker reuses the plan's work).
+    ``check``: also draw the object-id pass and store every object's silhouette measures in
+    the frame's record (:mod:`batchrender.check`), for the cross-size check.
     """
 
     def __init__(self, out_dir: Path, *, png_level: int = DEFAULT_PNG_LEVEL,
                  gpu: Gpu | None = None, resolved: dict[str, ResolvedScene] | None = None,
-                 meshes: MeshLibrary | None = None) -> None:
+                 meshes: MeshLibrary | None = None, check: bool = True) -> None:
         from .gpu import Gpu
 
         self.out_dir = out_dir
         self.png_level = png_level
+        self.check = check
+        self._measurers: dict[str, FrameMeasurer] = {}
         self.own_gpu = gpu is None
         self.gpu = gpu or Gpu()
         self.meshes = meshes or MeshLibrary()
@@ -198,7 +235,9 @@ class Worker:
             except BatchrenderError as e:
                 hit = e
             if len(self._renderers) > 64:  # keep the cache bounded over a long batch
-                self._renderers.pop(next(iter(self._renderers)))
+                oldest = next(iter(self._renderers))
+                self._renderers.pop(oldest)
+                self._measurers.pop(oldest, None)
             self._renderers[task.scene] = hit
         if isinstance(hit, BatchrenderError):
             raise hit
@@ -209,7 +248,16 @@ class Worker:
         try:
             renderer = self._renderer(task)
             w, h = parse_size(task.size)
-            frame = renderer.render(w, h)
+            t_start = time.perf_counter()
+            frame = renderer.render(w, h, ids=self.check)
+            if frame.ids is not None:
+                measurer = self._measurers.get(task.scene)
+                if measurer is None:
+                    measurer = self._measurers[task.scene] = FrameMeasurer(renderer.scene)
+                fr.silhouettes = [s.as_dict() for s in measurer(frame.ids)]
+                # the id pass (render() minus the colour pass and its readback) + measuring
+                fr.measure_ms = ((time.perf_counter() - t_start) * 1e3
+                                 - frame.draw_ms - frame.readback_ms)
             t0 = time.perf_counter()
             rel = f"{task.scene}/{task.size}.png"
             write_png(self.out_dir / rel, frame.rgb, self.png_level)
@@ -244,23 +292,31 @@ def run_batch(
     png_level: int = DEFAULT_PNG_LEVEL,
     progress: Progress | None = None,
     gpu: Gpu | None = None,
+    shard: tuple[int, int] | None = None,
+    check: bool = True,
 ) -> BatchResult:
-    """Render every scene at every size and write ``out_dir/report.json``.
+    """Render every scene at every size (or this ``shard``'s share of the pairs, see
+    :func:`shard_of`), run the resolution check over what was rendered (unless ``check`` is
+    False: no id pass, no measures) and write ``out_dir/report.json`` and ``index.html``.
 
     ``gpu``: reuse an existing context (tests); otherwise one is made here, and
     :class:`~batchrender.errors.ContextUnavailable` propagates before anything is written.
     """
+    from .check import check_scenes
+    from .contact_sheet import write_index
+
     say = progress or (lambda _m: None)
     meshes = MeshLibrary()
-    p = plan(files, sizes, meshes)
-    worker = Worker(out_dir, png_level=png_level, gpu=gpu, resolved=p.resolved, meshes=meshes)
+    p = plan(files, sizes, meshes, shard)
+    worker = Worker(out_dir, png_level=png_level, gpu=gpu, resolved=p.resolved, meshes=meshes,
+                    check=check)
     by_name = {s.scene: s for s in p.scenes}
     try:
         for rec in p.scenes:
-            if rec.status == "ok":
-                write_json(out_dir / rec.scene / "scene.json",
-                           {k: v for k, v in asdict(rec).items() if k != "frames"})
-            else:
+            # every scene, failed ones too, so that `batchrender check` gathers them from out/
+            write_json(out_dir / rec.scene / "scene.json",
+                       {k: v for k, v in asdict(rec).items() if k not in ("frames", "check")})
+            if rec.status != "ok":
                 say(f"✗ {rec.scene}: {_first_line(rec.error or '')}")
         n = len(p.tasks)
         for i, fr in enumerate(run_local(p.tasks, worker), start=1):
@@ -272,16 +328,24 @@ def run_batch(
     finally:
         worker.close()
     for rec in p.scenes:
-        failed = [f for f in rec.frames if f.status != "ok"]
-        if failed and rec.status == "ok":
-            rec.status = "failed"
-            errors = dict.fromkeys(f.error or "" for f in failed)
-            rec.error = "\n".join(errors) if len(errors) == 1 else (
-                f"{len(failed)} of {len(rec.frames)} sizes failed: " + "; ".join(
-                    f"{f.size}: {_first_line(f.error or '')}" for f in failed))
+        settle(rec)
+    if check:
+        check_scenes(p.scenes)
     result = BatchResult(p.scenes, gl_info, out_dir)
     write_json(out_dir / "report.json", result.as_dict())
+    write_index(out_dir, p.scenes)
     return result
+
+
+def settle(rec: SceneRecord) -> None:
+    """A loaded scene fails when any of its frames failed; its error then says which."""
+    failed = [f for f in rec.frames if f.status != "ok"]
+    if failed and rec.status == "ok":
+        rec.status = "failed"
+        errors = dict.fromkeys(f.error or "" for f in failed)
+        rec.error = "\n".join(errors) if len(errors) == 1 else (
+            f"{len(failed)} of {len(rec.frames)} sizes failed: " + "; ".join(
+                f"{f.size}: {_first_line(f.error or '')}" for f in failed))
 
 
 def _first_line(text: str) -> str:

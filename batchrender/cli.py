@@ -1,8 +1,9 @@
-"""Command line: ``batchrender [render] SCENE...``, ``validate``, ``schema``.
+"""Command line: ``batchrender [render] SCENE...``, ``check OUT``, ``validate``, ``schema``.
 
-Exit codes: 0 every scene rendered, 1 any scene or frame failed, 2 usage error or no
-OpenGL context. Heavy modules (moderngl, trimesh) are imported only by the commands that
-need them, so ``--help``, ``schema`` and ``validate`` start fast.
+Exit codes: 0 every scene rendered (and every resolution check passed), 1 any scene,
+frame or check failed, 2 usage error or no OpenGL context. Heavy modules (moderngl,
+trimesh) are imported only by the commands that need them, so ``--help``, ``schema``
+and ``validate`` start fast.
 """
 
 from __future__ import annotations
@@ -21,7 +22,9 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 #: Commands that live in their own modules: name → (module, one-line help). The module
 #: defines ``configure(parser)`` (arguments only: light imports) and ``run(args) -> int``;
 #: it is imported only when its command runs (or for the parser, when it is named).
-MODULE_COMMANDS: dict[str, tuple[str, str]] = {}
+MODULE_COMMANDS: dict[str, tuple[str, str]] = {
+    "check": ("batchrender.check", "gather OUT's frames and run the cross-size checks"),
+}
 
 COMMANDS = ("render", "validate", "schema", *MODULE_COMMANDS)
 
@@ -31,8 +34,8 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
         prog="batchrender",
         description="Render JSON scenes headlessly (moderngl on EGL) at several resolutions.",
         epilog=f"Commands: render (the default), {', '.join(COMMANDS[1:])}. "
-               "Exit codes: 0 all rendered, 1 some scene or frame failed, 2 usage error or no "
-               "OpenGL context.",
+               "Exit codes: 0 all rendered and checked, 1 some scene, frame or check failed, "
+               "2 usage error or no OpenGL context.",
     )
     p.add_argument("--version", action="version", version=f"batchrender {__version__}")
     sub = p.add_subparsers(dest="command")
@@ -45,6 +48,12 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--png-level", type=int, default=None, choices=range(10), metavar="0-9",
                    help="PNG zlib compression level (default: 1, see the README)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--shard", metavar="K/N",
+                   help="render only shard K of N of the (scene, size) pairs (stable per pair)")
+    r.add_argument("--junit", type=Path, metavar="FILE",
+                   help="also write JUnit XML: one test case per scene × size × check")
+    r.add_argument("--no-check", action="store_true",
+                   help="skip the id pass, the measures and the resolution check")
 
     v = sub.add_parser("validate", help="validate scenes without rendering")
     v.add_argument("scenes", nargs="+", type=Path, metavar="SCENE")
@@ -101,7 +110,8 @@ def _validate(files: Sequence[Path]) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from .batch import run_batch
+    from .batch import parse_shard, run_batch
+    from .check import summary_lines
     from .errors import ContextUnavailable
     from .output import DEFAULT_PNG_LEVEL
     from .scene import parse_size
@@ -112,6 +122,11 @@ def _render(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"batchrender: --size: {e}", file=sys.stderr)
         return EXIT_USAGE
+    try:
+        shard = parse_shard(args.shard) if args.shard is not None else None
+    except ValueError as e:
+        print(f"batchrender: --shard: {e}", file=sys.stderr)
+        return EXIT_USAGE
     missing = [str(f) for f in args.scenes if not f.is_file()]
     if missing and len(missing) == len(args.scenes):
         print(f"batchrender: no such scene file: {', '.join(missing)}", file=sys.stderr)
@@ -120,14 +135,21 @@ def _render(args: argparse.Namespace) -> int:
     try:
         result = run_batch(args.scenes, args.out, sizes=args.sizes,
                            png_level=DEFAULT_PNG_LEVEL if args.png_level is None
-                           else args.png_level, progress=say)
+                           else args.png_level, progress=say, shard=shard,
+                           check=not args.no_check)
     except ContextUnavailable as e:
         print(f"batchrender: {e}", file=sys.stderr)
         return EXIT_USAGE
+    if args.junit:
+        from .junit import write_junit
+
+        write_junit(args.junit, result.scenes)
     s = result.summary()
     print(f"{s['frames_ok']}/{s['frames']} frames rendered, {s['scenes_failed']} of "
-          f"{s['scenes']} scenes failed; report: {args.out / 'report.json'}")
+          f"{s['scenes']} scenes failed; report: {args.out / 'report.json'}, "
+          f"page: {args.out / 'index.html'}")
     for rec in result.scenes:
         if rec.status != "ok" and rec.error:
             print(f"failed: {rec.error}")
+    print("\n".join(summary_lines(result.scenes)))
     return EXIT_OK if result.ok else EXIT_FAILED

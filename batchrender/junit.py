@@ -1,0 +1,104 @@
+"""JUnit XML for CI dashboards: one test case per scene × size × check.
+
+Checks per (scene, size): ``render`` (the frame rendered), ``agreement`` (every measure of
+every object inside the frame at every size agrees with the other sizes within its
+tolerance) and ``roundness`` (spheres centred in view are round). A check with nothing to
+do is *skipped* with the reason (one size only, no object inside at every size, no centred
+sphere, rendered with ``--no-check``); a scene that does not load is one failing ``load``
+case. A failure's text is the :class:`~batchrender.check.Failure` lines.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .check import SceneCheck, checks_of, size_key
+from .output import atomic_write
+
+if TYPE_CHECKING:
+    from .batch import FrameRecord, SceneRecord
+
+CHECKS = ("render", "agreement", "roundness")
+
+
+def _case(suite: ET.Element, scene: str, name: str, *, time_ms: float | None = None,
+          failure: str | None = None, skipped: str | None = None) -> None:
+    case = ET.SubElement(suite, "testcase", classname=f"batchrender.{scene}", name=name,
+                         time=f"{(time_ms or 0.0) / 1e3:.3f}")
+    if failure is not None:
+        lines = failure.splitlines() or [""]
+        el = ET.SubElement(case, "failure", message=lines[0][:500], type=name.split()[-1])
+        el.text = failure
+    elif skipped is not None:
+        ET.SubElement(case, "skipped", message=skipped)
+
+
+def _frame_cases(suite: ET.Element, rec: SceneRecord, fr: FrameRecord,
+                 check: SceneCheck | None) -> None:
+    size = fr.size
+    _case(suite, rec.scene, f"{size} render", time_ms=(fr.render_ms or 0.0) + (fr.write_ms or 0.0),
+          failure=None if fr.status == "ok" else (fr.error or "failed"))
+    if fr.status != "ok":
+        for c in CHECKS[1:]:
+            _case(suite, rec.scene, f"{size} {c}", skipped="the frame failed to render")
+        return
+    if check is None or size in check.unmeasured or size not in check.sizes:
+        why = check.unmeasured.get(size) if check else None
+        for c in CHECKS[1:]:
+            _case(suite, rec.scene, f"{size} {c}",
+                  skipped=why or "not checked (rendered with --no-check)")
+        return
+    fails = check.failed_at(size)
+    agree = [str(f) for f in fails if f.measure != "roundness"]
+    if agree:
+        _case(suite, rec.scene, f"{size} agreement", time_ms=fr.measure_ms,
+              failure="\n".join(agree))
+    elif len(check.sizes) < 2:
+        _case(suite, rec.scene, f"{size} agreement",
+              skipped="one size only: nothing to compare across sizes")
+    elif not check.compared:
+        _case(suite, rec.scene, f"{size} agreement",
+              skipped="no object is inside the frame at every size")
+    else:
+        _case(suite, rec.scene, f"{size} agreement", time_ms=fr.measure_ms)
+    rounds = [str(f) for f in fails if f.measure == "roundness"]
+    if rounds:
+        _case(suite, rec.scene, f"{size} roundness", failure="\n".join(rounds))
+    elif not any(size in per_size for per_size in check.roundness.values()):
+        _case(suite, rec.scene, f"{size} roundness",
+              skipped="no sphere centred in view and inside the frame")
+    else:
+        _case(suite, rec.scene, f"{size} roundness")
+
+
+def junit_xml(scenes: Sequence[SceneRecord]) -> bytes:
+    """The JUnit document: a ``testsuite`` per scene inside one ``testsuites``."""
+    checks = checks_of(scenes)
+    root = ET.Element("testsuites", name="batchrender")
+    for rec in scenes:
+        suite = ET.SubElement(root, "testsuite", name=f"batchrender.{rec.scene}",
+                              file=rec.file)
+        if rec.status == "failed" and not rec.frames:
+            _case(suite, rec.scene, "load", failure=rec.error or "failed")
+        for fr in sorted(rec.frames, key=lambda f: size_key(f.size)):
+            _frame_cases(suite, rec, fr, checks.get(rec.scene))
+        _count(suite)
+    _count(root)
+    ET.indent(root)
+    doc: bytes = ET.tostring(root, encoding="utf-8", xml_declaration=True)
+    return doc + b"\n"
+
+
+def _count(el: ET.Element) -> None:
+    cases = list(el.iter("testcase"))
+    el.set("tests", str(len(cases)))
+    el.set("failures", str(sum(c.find("failure") is not None for c in cases)))
+    el.set("errors", "0")
+    el.set("skipped", str(sum(c.find("skipped") is not None for c in cases)))
+
+
+def write_junit(path: Path, scenes: Sequence[SceneRecord]) -> None:
+    atomic_write(path, junit_xml(scenes))
