@@ -24,6 +24,7 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 #: it is imported only when its command runs (or for the parser, when it is named).
 MODULE_COMMANDS: dict[str, tuple[str, str]] = {
     "check": ("batchrender.check", "gather OUT's frames and run the cross-size checks"),
+    "grade": ("batchrender.grade.cli", "grade students' submissions against a rubric"),
 }
 
 COMMANDS = ("render", "validate", "schema", *MODULE_COMMANDS)

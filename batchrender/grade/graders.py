@@ -1,0 +1,530 @@
+"""The graders: one submission on one :class:`~batchrender.gpu.Gpu` (in its worker process).
+
+:func:`preflight` turns the folder into a :class:`Submission` — the scene validated and
+resolved under the sandbox and the rubric's limits, every body's role, every program
+compiled — or into submission-level findings. Then one function per check kind grades one
+rubric item: :func:`grade_match`, :func:`grade_leak`, :func:`grade_scene_shaders`,
+:func:`grade_deform`. Every message names files relative to the submission's folder.
+
+Roles: a material's role is its built-in shader's name, or for the student's own GLSL the
+first role of ``rubric.submission.roles`` one of whose words occurs in the fragment file's
+name, then the vertex file's, then the material's name (case-insensitive).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import check
+from ..errors import BatchrenderError, SceneError, ShaderError
+from ..gpu import Gpu, Program
+from ..meshes import MeshLibrary
+from ..paths import UnsafePath, resolve_inside
+from ..render import SceneRenderer
+from ..resolve import ResolvedScene, resolve
+from ..scene import (
+    MAX_FILE_BYTES,
+    BuiltinMesh,
+    CustomShader,
+    FileMesh,
+    Material,
+    Scene,
+    parse_scene,
+    parse_size,
+)
+from ..shaders import ProgramSpec
+from . import probes
+from .results import Finding, ItemResult
+from .rubric import (
+    ATTRIBUTE_INPUTS,
+    DeformItem,
+    LeakItem,
+    MatchItem,
+    MaterialVariant,
+    Rubric,
+    SceneShadersItem,
+)
+
+#: what :class:`~batchrender.paths.UnsafePath` says when a path would leave the folder
+_ESCAPES = ("must stay inside", "leads outside", "not absolute")
+THUMBNAIL_SIDE = 240
+EVIDENCE_HEIGHT = 240  #: frames of every size at one height: a body keeps its size
+
+
+def is_escape(message: str) -> bool:
+    return any(e in message for e in _ESCAPES)
+
+
+@dataclass
+class Body:
+    """One drawn object of the student's scene and the shader it uses."""
+
+    index: int
+    name: str
+    material: str
+    role: str | None
+    own: bool  #: the student's own GLSL files (not a built-in shader name)
+    spec: ProgramSpec
+    vertex: str | None = None  #: relative to the scene's folder
+    fragment: str | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "material": self.material, "role": self.role,
+                "own_shader": self.own, "vertex": self.vertex, "fragment": self.fragment}
+
+
+@dataclass
+class Submission:
+    root: Path  #: the submission folder, resolved
+    scene_file: str  #: relative to root
+    resolved: ResolvedScene
+    bodies: list[Body]
+    programs: dict[ProgramSpec, Program] = field(default_factory=dict)
+    broken: dict[ProgramSpec, str] = field(default_factory=dict)  #: spec → compile error
+
+    @property
+    def base(self) -> Path:
+        return self.resolved.base_dir.resolve()
+
+
+class Context:
+    """What the graders share in one worker: the rubric, the Gpu, meshes, cached references."""
+
+    def __init__(self, rubric: Rubric, gpu: Gpu, meshes: MeshLibrary, root: Path) -> None:
+        self.rubric, self.gpu, self.meshes, self.root = rubric, gpu, meshes, root
+        self._references: dict[str, probes.Shot] = {}
+
+    def text(self, message: str) -> str:
+        """A message with the submission's absolute folder removed (files relative to it)."""
+        for prefix in {str(self.root), str(self.root.resolve())}:
+            message = message.replace(prefix + "/", "").replace(prefix, ".")
+        return message
+
+    def reference(self, probe: str, shader: str, variant: MaterialVariant, size: str
+                  ) -> probes.Shot:
+        key = json.dumps([probe, shader, variant.overrides(), size], sort_keys=True)
+        hit = self._references.get(key)
+        if hit is None:
+            data = probes.probe_dict(self.rubric, probe, shader, variant)
+            hit = self._references[key] = probes.render_probe(self.gpu, self.meshes, data,
+                                                              self.root, size)
+        return hit
+
+
+# ---- the submission ---------------------------------------------------------------------------
+def material_role(name: str, material: Material, rubric: Rubric) -> tuple[str | None, bool]:
+    """``(role, own)`` of a material (see the module docstring)."""
+    sh = material.shader
+    if not isinstance(sh, CustomShader):
+        return str(sh), False
+    for text in (Path(sh.fragment).stem, Path(sh.vertex).stem, name):
+        low = text.lower()
+        for role, words in rubric.submission.roles.items():
+            if any(w.lower() in low for w in words):
+                return role, True
+    return None, True
+
+
+def _unsafe_paths(raw: Any, base: Path, scene_rel: str) -> list[Finding]:
+    """Every path in the raw scene JSON that would leave the folder, before anything loads."""
+    out: list[Finding] = []
+    if not isinstance(raw, dict):
+        return out
+    places: list[tuple[str, Any]] = []
+    for key, spec in (raw.get("meshes") or {}).items() if isinstance(raw.get("meshes"),
+                                                                      dict) else ():
+        if isinstance(spec, dict) and "file" in spec:
+            places.append((f"meshes.{key}.file", spec["file"]))
+    for key, mat in (raw.get("materials") or {}).items() if isinstance(raw.get("materials"),
+                                                                        dict) else ():
+        sh = mat.get("shader") if isinstance(mat, dict) else None
+        if isinstance(sh, dict):
+            places += [(f"materials.{key}.shader.{k}", sh[k]) for k in ("vertex", "fragment")
+                       if k in sh]
+    for where, value in places:
+        if not isinstance(value, str):
+            continue
+        try:
+            resolve_inside(base, value)
+        except UnsafePath as e:
+            if is_escape(str(e)):
+                out.append(Finding("unsafe_path", None,
+                                   f"{scene_rel}: {where}: {value!r} {e}; the submission may "
+                                   "read only inside its own folder",
+                                   {"file": scene_rel, "path": where, "value": value}))
+    return out
+
+
+def _builtin_triangles(spec: BuiltinMesh) -> int:
+    if spec.builtin == "sphere":
+        return 2 * spec.segments * (spec.bands - 1)
+    return 2 if spec.builtin == "plane" else 12
+
+
+def preflight(ctx: Context, folder: Path) -> tuple[Submission | None, list[Finding]]:
+    """Load the student's scene inside the sandbox and the limits; compile its programs."""
+    rubric, findings = ctx.rubric, []
+    rel = rubric.submission.scene
+    if folder.is_symlink():
+        return None, [Finding("unsafe_path", None, "the submission folder is a link; "
+                              "grade the folder it points to instead")]
+    root = folder.resolve()
+    try:
+        scene_path = resolve_inside(root, rel)
+    except UnsafePath as e:
+        code = "unsafe_path" if is_escape(str(e)) else "missing_scene"
+        return None, [Finding(code, None, f"{rel}: {e}", {"file": rel})]
+    try:
+        if scene_path.stat().st_size > MAX_FILE_BYTES:
+            return None, [Finding("scene_error", None, f"{rel}: larger than {MAX_FILE_BYTES} "
+                                  "bytes")]
+        text = scene_path.read_bytes()
+    except OSError as e:
+        return None, [Finding("scene_error", None, f"{rel}: cannot read: {e.strerror}")]
+    try:
+        raw = json.loads(text)
+    except ValueError:
+        raw = None  # parse_scene below says what is wrong, with line and column
+    base = scene_path.parent
+    scene_rel = ctx.text(str(scene_path))
+    unsafe = _unsafe_paths(raw, base, scene_rel)
+    if unsafe:
+        return None, unsafe
+    try:
+        scene = parse_scene(text, scene_rel)
+    except SceneError as e:
+        return None, [Finding("scene_error", None, ctx.text(str(e)), {"file": scene_rel})]
+    limit = _limits(ctx, scene, base, scene_rel)
+    if limit:
+        return None, limit
+    # the rubric decides sizes; quality knobs off (they change no silhouette and cost memory)
+    scene = scene.model_copy(update={"render": scene.render.model_copy(
+        update={"msaa": 0, "supersample": 1})})
+    try:
+        resolved = resolve(scene, scene_path, ctx.meshes, "scene")
+    except SceneError as e:
+        return None, [Finding("scene_error", None, ctx.text(str(e)), {"file": scene_rel})]
+    triangles = sum(it.mesh.triangles for it in resolved.items)
+    if triangles > rubric.limits.triangles:
+        return None, [Finding("limit_triangles", None,
+                              f"{scene_rel}: {triangles} triangles; the rubric allows "
+                              f"{rubric.limits.triangles}",
+                              {"triangles": triangles, "limit": rubric.limits.triangles})]
+    bodies = []
+    for it in resolved.items:
+        role, own = material_role(it.material_name, it.material, rubric)
+        sh = it.material.shader
+        bodies.append(Body(it.index, it.name, it.material_name, role, own, it.program,
+                           sh.vertex if isinstance(sh, CustomShader) else None,
+                           sh.fragment if isinstance(sh, CustomShader) else None))
+    sub = Submission(root, scene_rel, resolved, bodies)
+    for spec in resolved.programs:
+        try:
+            sub.programs[spec] = ctx.gpu.program(spec)
+        except ShaderError as e:
+            msg = ctx.text(str(e))
+            sub.broken[spec] = msg
+            code = "unsafe_path" if "#include" in msg and is_escape(msg) else "compile_error"
+            findings.append(Finding(code, None, msg, {"program": ctx.text(spec.label),
+                                                      "lines": msg.splitlines()[:20]}))
+    return sub, findings
+
+
+def _limits(ctx: Context, scene: Scene, base: Path, scene_rel: str) -> list[Finding]:
+    """The rubric's limits, checked before anything big is built or read."""
+    lim = ctx.rubric.limits
+    uses: dict[str, int] = {}
+    for _, node, _ in scene.walk():
+        if node.mesh is not None:
+            uses[node.mesh] = uses.get(node.mesh, 0) + 1
+    triangles = 0
+    out = []
+    for key, spec in scene.meshes.items():
+        if isinstance(spec, BuiltinMesh):
+            triangles += _builtin_triangles(spec) * uses.get(key, 0)
+        elif isinstance(spec, FileMesh):
+            try:
+                size = resolve_inside(base, spec.file).stat().st_size
+            except (UnsafePath, OSError):
+                continue  # resolve() reports it, with the JSON path
+            if size > lim.mesh_mb * 1024 * 1024:
+                out.append(Finding("limit_mesh_size", None,
+                                   f"{scene_rel}: meshes.{key}.file: {spec.file} is "
+                                   f"{size / 2**20:.1f} MiB; the rubric allows "
+                                   f"{lim.mesh_mb:g} MiB", {"bytes": size}))
+    if triangles > lim.triangles:
+        out.append(Finding("limit_triangles", None,
+                           f"{scene_rel}: its built-in meshes alone draw {triangles} "
+                           f"triangles; the rubric allows {lim.triangles}",
+                           {"triangles": triangles, "limit": lim.triangles}))
+    return out
+
+
+# ---- helpers ----------------------------------------------------------------------------------
+def _result(item: MatchItem | LeakItem | SceneShadersItem | DeformItem) -> ItemResult:
+    return ItemResult(item.id, item.title, item.points, "fail")
+
+
+def not_run(item: MatchItem | LeakItem | SceneShadersItem | DeformItem, reason: str
+            ) -> ItemResult:
+    r = _result(item)
+    r.status, r.reason = "not_run", reason
+    return r
+
+
+def missing_inputs(program: Program, requires: Sequence[str]) -> list[str]:
+    """The required inputs a linked program does not read (an unused uniform is optimised
+    away by the compiler, so it counts as missing)."""
+    out = []
+    for name in requires:
+        if name in ATTRIBUTE_INPUTS:
+            if program.attributes[ATTRIBUTE_INPUTS.index(name)] is None:
+                out.append(name)
+        elif not program.has(name):
+            out.append(name)
+    return out
+
+
+def _input_finding(ctx: Context, item_id: str, label: str, missing: list[str]) -> Finding:
+    names = "; ".join(
+        f"{m} (as {' or '.join(ctx.rubric.accepted_names(m)) or 'layout(location = ' + str(ATTRIBUTE_INPUTS.index(m)) + ')'})"  # noqa: E501
+        for m in missing)
+    return Finding("missing_input", item_id,
+                   f"{label} does not read {names}: the grader cannot set it, so the item "
+                   "fails (a declared but unused input is removed by the compiler and "
+                   "counts as missing)", {"shader": label, "missing": missing})
+
+
+def _role_body(sub: Submission, role: str) -> Body | None:
+    return next((b for b in sub.bodies if b.role == role and b.own), None)
+
+
+def _term(variant: MaterialVariant) -> str:
+    on = [t for t in ("ambient", "diffuse", "specular") if (getattr(variant, t) or 0) > 0]
+    return f"the {on[0]} term" if len(on) == 1 else "the shading"
+
+
+def _student_shader(body: Body) -> dict[str, str]:
+    assert body.vertex is not None and body.fragment is not None
+    return {"vertex": body.vertex, "fragment": body.fragment}
+
+
+def _prepare(ctx: Context, sub: Submission, item: MatchItem | LeakItem,
+             r: ItemResult) -> tuple[Body, list[str]] | None:
+    """The role's body and its missing inputs; None (with ``r`` filled in) when there is no
+    shader to grade or it does not compile."""
+    body = _role_body(sub, item.role)
+    if body is None:
+        builtin = [b.name for b in sub.bodies if b.role == item.role]
+        extra = (f" ({', '.join(builtin)} use{'s' if len(builtin) == 1 else ''} the built-in "
+                 f"'{item.role}')" if builtin else "")
+        r.findings.append(Finding("no_shader", item.id,
+                                  f"{sub.scene_file}: no material uses your own {item.role} "
+                                  f"shader{extra}: nothing to grade", {"role": item.role}))
+        return None
+    if body.spec in sub.broken:
+        r.status, r.reason = "not_run", f"{body.fragment} does not compile (see compile_error)"
+        return None
+    missing = missing_inputs(sub.programs[body.spec], item.requires)
+    if missing:
+        r.findings.append(_input_finding(ctx, item.id, f"{body.vertex} + {body.fragment}",
+                                         missing))
+    return body, missing
+
+
+# ---- check 1: the image agrees with the reference ---------------------------------------------
+def grade_match(ctx: Context, sub: Submission, item: MatchItem) -> ItemResult:
+    r = _result(item)
+    prep = _prepare(ctx, sub, item, r)
+    if prep is None:
+        return r
+    body, missing = prep
+    data = probes.probe_dict(ctx.rubric, item.probe, _student_shader(body), item.material)
+    student = probes.render_probe(ctx.gpu, ctx.meshes, data, sub.base, item.size)
+    ref = ctx.reference(item.probe, item.reference, item.material, item.size)
+    c = probes.compare(student, ref, item.tolerance)
+    tol = item.tolerance
+    r.measures = c.measures(tol)
+    r.images = {"submission": student.rgb, "reference": ref.rgb,
+                "difference": probes.difference_image(c)}
+    labels = list(r.images)
+    term = _term(item.material)
+    if not c.geometry_ok:
+        r.findings.append(Finding(
+            "geometry", item.id,
+            f"the probe's bodies are not where the reference has them: "
+            f"{c.coverage_diff} pixels ({c.coverage_fraction:.1%} of the bodies) are covered "
+            f"in only one image (tolerance {tol.coverage:.1%}; yellow in the difference): "
+            "check how the vertex shader uses modelMatrix, viewMatrix and projectionMatrix",
+            {"pixels": c.coverage_diff, "fraction": c.coverage_fraction,
+             "tolerance": tol.coverage, "where": probes.region(c.only_one)}, labels))
+    if not c.shading_ok:
+        r.findings.append(Finding(
+            "mismatch", item.id,
+            f"{term} differs from the reference ({body.fragment}, probe '{item.probe}'): "
+            f"{c.failing} of the {c.signal} pixels where it shows ({c.failing_fraction:.2%}) "
+            "differ by more "
+            f"than {tol.pixel} levels (budget {tol.budget:.2%}; red in the difference), "
+            f"FLIP mean {c.flip_mean:.4f} (tolerance {tol.flip_mean:g}), largest "
+            f"difference {c.max_difference} levels",
+            {"failing_pixels": c.failing, "failing_fraction": c.failing_fraction,
+             "budget": tol.budget, "flip_mean": c.flip_mean, "flip_tolerance": tol.flip_mean,
+             "max_difference": c.max_difference, "where": probes.region(c.fail_mask)},
+            labels))
+    _verdict(r, c.ok and not missing)
+    return r
+
+
+def _verdict(r: ItemResult, ok: bool) -> None:
+    r.status = "pass" if ok else "fail"
+    r.score = r.points if ok else 0.0
+
+
+# ---- check 2: no specular on the unlit side ---------------------------------------------------
+def grade_leak(ctx: Context, sub: Submission, item: LeakItem) -> ItemResult:
+    r = _result(item)
+    prep = _prepare(ctx, sub, item, r)
+    if prep is None:
+        return r
+    body, missing = prep
+    data = probes.probe_dict(ctx.rubric, item.probe, _student_shader(body), item.material)
+    student = probes.render_probe(ctx.gpu, ctx.meshes, data, sub.base, item.size)
+    ref = ctx.reference(item.probe, item.role, item.material, item.size)
+    lit = ctx.reference(item.probe, item.role,
+                        MaterialVariant(ambient=0.0, diffuse=1.0, specular=0.0), item.size)
+    # unlit: a body, and the reference's diffuse term exactly 0 there (N·L ≤ 0)
+    unlit = lit.covered & (lit.rgb.max(axis=2) == 0)
+    inner = probes.erode(unlit, item.erode)
+    level = student.rgb.max(axis=2)
+    leak = inner & (level > item.level)
+    n = int(leak.sum())
+    n_unlit = int(inner.sum())
+    where = probes.region(leak)
+    r.measures = {"unlit_pixels": n_unlit, "leaking_pixels": n,
+                  "leaking_fraction": n / n_unlit if n_unlit else 0.0,
+                  "brightest": int(level[leak].max()) if n else 0, "where": where,
+                  "level": item.level, "erode": item.erode, "budget_pixels": item.budget_pixels}
+    r.images = {"submission": student.rgb, "reference": ref.rgb,
+                "where": probes.leak_image(student.rgb, inner, leak)}
+    ok = n <= item.budget_pixels and n_unlit > 0
+    if n > item.budget_pixels:
+        box = where.get("bbox")
+        r.findings.append(Finding(
+            "leak", item.id,
+            f"specular light on the unlit side ({body.fragment}, probe '{item.probe}'): "
+            f"{n} pixels ({r.measures['leaking_fraction']:.1%} of the unlit hemisphere) are "
+            f"brighter than {item.level} levels, up to {r.measures['brightest']}, around "
+            f"pixel {where.get('centroid')} (box {box}; red in 'where'): specular must be 0 "
+            "where N·L < 0", r.measures, list(r.images)))
+    _verdict(r, ok and not missing)
+    return r
+
+
+# ---- check 3: models and shaders in the student's scene ---------------------------------------
+def grade_scene_shaders(ctx: Context, sub: Submission, item: SceneShadersItem) -> ItemResult:
+    r = _result(item)
+    roles: dict[str, list[str]] = {role: [] for role in item.roles}
+    builtin: dict[str, list[str]] = {role: [] for role in item.roles}
+    for b in sub.bodies:
+        if b.role in roles:
+            (roles if b.own or not item.own_shaders else builtin)[b.role].append(b.name)
+    r.measures = {"objects": len(sub.bodies), "min_objects": item.min_objects,
+                  "roles": roles, "own_shaders_required": item.own_shaders}
+    if len(sub.bodies) < item.min_objects:
+        r.findings.append(Finding("too_few_objects", item.id,
+                                  f"{sub.scene_file}: {len(sub.bodies)} bodies; the rubric "
+                                  f"asks for at least {item.min_objects}",
+                                  {"objects": len(sub.bodies), "min": item.min_objects}))
+    for role, names in roles.items():
+        if names:
+            continue
+        also = (f" ({', '.join(builtin[role])} use{'s' if len(builtin[role]) == 1 else ''} "
+                f"the built-in '{role}', which does not count)" if builtin[role] else "")
+        r.findings.append(Finding("missing_role", item.id,
+                                  f"{sub.scene_file}: no body uses your own {role} "
+                                  f"shader{also}", {"role": role}))
+    _verdict(r, not r.findings)
+    return r
+
+
+# ---- check 3: no body deforms at any size -----------------------------------------------------
+def grade_deform(ctx: Context, sub: Submission, item: DeformItem) -> ItemResult:
+    r = _result(item)
+    broken = [ctx.text(s.label) for s in sub.resolved.programs if s in sub.broken]
+    if broken:
+        r.status, r.reason = "not_run", f"{', '.join(broken)} does not compile"
+        return r
+    by_vertex: dict[str, list[str]] = {}  # one finding per vertex shader, however many pairs
+    for spec, program in sub.programs.items():
+        for m in missing_inputs(program, item.requires):
+            lacking = by_vertex.setdefault(ctx.text(str(spec.vertex)), [])
+            if m not in lacking:
+                lacking.append(m)
+    for vertex, missing in by_vertex.items():
+        r.findings.append(_input_finding(ctx, item.id, vertex, missing))
+    missing_any = bool(by_vertex)
+    renderer = SceneRenderer(ctx.gpu, sub.resolved)
+    names = sub.resolved.node_names
+    by_size: dict[str, list[check.Silhouette]] = {}
+    errors: list[str] = []
+    for size in item.sizes:
+        w, h = parse_size(size)
+        try:
+            frame = renderer.render(w, h, ids=True)
+        except BatchrenderError as e:
+            errors.append(f"{size}: {ctx.text(str(e))}")
+            continue
+        assert frame.ids is not None
+        by_size[size] = check.measure(frame.ids, names,
+                                      round_slack=check.sphere_expectations(sub.resolved, w, h))
+        r.images[size] = probes.to_height(np.ascontiguousarray(frame.rgb), EVIDENCE_HEIGHT)
+    r.findings += [Finding("render_error", item.id, text) for text in errors]
+    result = check.evaluate(sub.scene_file, by_size)
+    failures = result.failures
+    r.measures = {"sizes": list(item.sizes), "compared": result.compared,
+                  "excluded": result.excluded,
+                  "failures": [f.as_dict() for f in failures[:50]],
+                  "failures_total": len(failures)}
+    by_object: dict[str, list[check.Failure]] = {}
+    for f in failures:
+        by_object.setdefault(f.object, []).append(f)
+    for obj, fs in by_object.items():
+        worst = max(fs, key=lambda f: abs(f.value_a - f.value_b) / max(f.tolerance, 1e-12))
+        sizes = sorted({z for f in fs for z in (f.size_a, f.size_b)}, key=check.size_key)
+        r.findings.append(Finding(
+            "deform", item.id,
+            f"'{obj}' changes shape between sizes ({', '.join(sizes)}): {worst}; "
+            f"{len(fs)} measures out of tolerance",
+            {"object": obj, "worst": worst.as_dict(), "failures": len(fs), "sizes": sizes},
+            list(r.images)))
+    if not failures and not result.compared and not errors and not result.roundness:
+        r.findings.append(Finding(
+            "deform", item.id,
+            "no body is wholly inside the frame at every size, so none could be compared: "
+            f"{'; '.join(f'{k}: {v}' for k, v in result.excluded.items())}",
+            {"excluded": result.excluded}, list(r.images)))
+    _verdict(r, not r.findings and not missing_any)
+    return r
+
+
+GRADERS = {"match": grade_match, "no_leak": grade_leak, "scene_shaders": grade_scene_shaders,
+           "no_deform": grade_deform}
+
+
+def needs_gl(item: MatchItem | LeakItem | SceneShadersItem | DeformItem) -> bool:
+    return not isinstance(item, SceneShadersItem)
+
+
+def thumbnail(results: Sequence[ItemResult]) -> np.ndarray | None:
+    """The first frame of the deformation check, small: the index page's picture."""
+    for r in results:
+        for label, img in r.images.items():
+            if "x" in label and label[0].isdigit():
+                return probes.shrink(img, THUMBNAIL_SIDE)
+    return None

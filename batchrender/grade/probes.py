@@ -1,0 +1,230 @@
+"""Probe scenes and the image measures the graders decide with (no GL here but the render).
+
+Images are ``(H, W, 3) uint8`` top row first; coverage masks ``(H, W) bool`` come from the
+object-id pass (each body drawn by the shader's own vertex stage), so "where a body is"
+never depends on how it is shaded. Pixel positions in the evidence are ``[column, row]``
+from the top-left corner; boxes are ``[x0, y0, x1, y1]`` inclusive.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..gpu import Gpu
+from ..meshes import MeshLibrary
+from ..render import SceneRenderer
+from ..scene import parse_size
+from .rubric import MaterialVariant, Rubric, Tolerance
+
+Image = NDArray[np.uint8]
+Mask = NDArray[np.bool_]
+
+#: pixels around the bodies' bounding box that FLIP sees (its widest filter, at 67 pixels
+#: per degree, reaches less than this far)
+FLIP_MARGIN = 32
+#: colours of the evidence overlays
+FAIL_RGB = (255, 40, 40)
+UNLIT_RGB = (40, 70, 160)
+
+
+@dataclass
+class Shot:
+    """One probe render: colour and the coverage of the bodies."""
+
+    rgb: Image
+    covered: Mask
+
+
+def probe_dict(rubric: Rubric, probe: str, shader: str | dict[str, str],
+               variant: MaterialVariant) -> dict[str, Any]:
+    """The probe scene with every material's shader replaced by ``shader`` (a built-in
+    name or the student's ``{"vertex", "fragment"}`` files) and ``variant`` applied."""
+    data = copy.deepcopy(rubric.probes[probe])
+    for m in data.get("materials", {}).values():
+        m.update(variant.overrides())
+        m["shader"] = copy.deepcopy(shader)
+    return data
+
+
+def render_probe(gpu: Gpu, meshes: MeshLibrary, data: dict[str, Any], base_dir: Path,
+                 size: str) -> Shot:
+    """Render a probe scene dict whose relative shader paths are inside ``base_dir``."""
+    from ..api import load
+
+    w, h = parse_size(size)
+    resolved = load(data, base_dir=base_dir, meshes=meshes)
+    frame = SceneRenderer(gpu, resolved).render(w, h, ids=True)
+    assert frame.ids is not None
+    return Shot(np.ascontiguousarray(frame.rgb), frame.ids >= 0)
+
+
+def region(mask: Mask) -> dict[str, Any]:
+    """Where a set of pixels is: count, bounding box and centroid ([column, row])."""
+    rows, cols = np.nonzero(mask)
+    if not rows.size:
+        return {"pixels": 0}
+    return {"pixels": int(rows.size),
+            "bbox": [int(cols.min()), int(rows.min()), int(cols.max()), int(rows.max())],
+            "centroid": [round(float(cols.mean()), 1), round(float(rows.mean()), 1)]}
+
+
+def erode(mask: Mask, k: int) -> Mask:
+    """Binary erosion by a (2k + 1)² square: a pixel stays when all its neighbours within
+    ``k`` (in x and y) are set; the frame's outside counts as unset."""
+    out = mask.copy()
+    for _ in range(k):
+        p = np.pad(out, 1, constant_values=False)
+        acc = np.ones_like(out)
+        for dy in (0, 1, 2):
+            for dx in (0, 1, 2):
+                acc &= p[dy:dy + out.shape[0], dx:dx + out.shape[1]]
+        out = acc
+    return out
+
+
+def channel_difference(a: Image, b: Image) -> NDArray[np.int16]:
+    """Per pixel, the largest absolute difference over R, G, B in 8-bit levels."""
+    d: NDArray[np.int16] = np.abs(a.astype(np.int16) - b.astype(np.int16)).max(axis=2)
+    return d
+
+
+def flip_map(reference: Image, test: Image) -> NDArray[np.float32]:
+    """The FLIP error per pixel (NVIDIA's ꟻLIP, LDR, default 67 pixels per degree), in
+    [0, 1]; from the ``flip-evaluator`` package."""
+    import flip_evaluator
+
+    ref = np.ascontiguousarray(reference, dtype=np.float32) / 255.0
+    tst = np.ascontiguousarray(test, dtype=np.float32) / 255.0
+    err = flip_evaluator.evaluate(ref, tst, "LDR", applyMagma=False)[0]
+    out: NDArray[np.float32] = np.asarray(err, dtype=np.float32).reshape(reference.shape[:2])
+    return out
+
+
+@dataclass
+class Comparison:
+    """The student's probe image against the reference's (see :class:`Tolerance`)."""
+
+    covered: int  #: pixels both cover
+    coverage_diff: int  #: pixels only one covers
+    coverage_fraction: float  #: coverage_diff / pixels either covers
+    signal: int  #: covered pixels where either image is brighter than the threshold
+    failing: int  #: covered pixels whose difference exceeds the threshold
+    failing_fraction: float  #: failing / signal
+    max_difference: int  #: 8-bit levels
+    mean_difference: float  #: over the signal pixels, 8-bit levels
+    flip_mean: float  #: FLIP over the signal pixels
+    geometry_ok: bool
+    shading_ok: bool
+    fail_mask: Mask
+    only_one: Mask
+    diff: NDArray[np.int16]
+
+    @property
+    def ok(self) -> bool:
+        return self.geometry_ok and self.shading_ok
+
+    def measures(self, tol: Tolerance) -> dict[str, Any]:
+        return {
+            "covered_pixels": self.covered,
+            "signal_pixels": self.signal,
+            "coverage_differs_pixels": self.coverage_diff,
+            "coverage_differs_fraction": self.coverage_fraction,
+            "failing_pixels": self.failing,
+            "failing_fraction": self.failing_fraction,
+            "max_difference": self.max_difference,
+            "mean_difference": self.mean_difference,
+            "flip_mean": self.flip_mean,
+            "tolerance": tol.model_dump(),
+        }
+
+
+def compare(student: Shot, reference: Shot, tol: Tolerance) -> Comparison:
+    """Geometry first (coverage), then shading over the *signal*: the pixels both images
+    cover where either is brighter than the threshold — where the term being checked shows
+    (a specular-only probe's highlights are a few dozen pixels of thousands covered; a
+    budget over all covered pixels would let a missing highlight pass)."""
+    both = student.covered & reference.covered
+    either = student.covered | reference.covered
+    only_one = either & ~both
+    n_either = int(either.sum())
+    cov_frac = only_one.sum() / n_either if n_either else 0.0
+    diff = channel_difference(student.rgb, reference.rgb)
+    bright = np.maximum(student.rgb.max(axis=2), reference.rgb.max(axis=2)) > tol.pixel
+    signal = both & bright
+    fail = both & (diff > tol.pixel)  # a failing pixel is always a signal pixel
+    n_fail, n_signal = int(fail.sum()), int(signal.sum())
+    fail_frac = n_fail / n_signal if n_signal else 0.0
+    flip_mean = 0.0
+    if n_signal:  # FLIP on the bodies' box plus the reach of its filters: the rest is 0
+        rows, cols = np.nonzero(either)
+        y0, y1 = max(0, rows.min() - FLIP_MARGIN), rows.max() + FLIP_MARGIN + 1
+        x0, x1 = max(0, cols.min() - FLIP_MARGIN), cols.max() + FLIP_MARGIN + 1
+        flip = flip_map(reference.rgb[y0:y1, x0:x1], student.rgb[y0:y1, x0:x1])
+        flip_mean = float(flip[signal[y0:y1, x0:x1]].mean())
+    d_sig = diff[signal]
+    return Comparison(
+        covered=int(both.sum()), coverage_diff=int(only_one.sum()),
+        coverage_fraction=float(cov_frac), signal=n_signal, failing=n_fail,
+        failing_fraction=float(fail_frac),
+        max_difference=int(diff[both].max()) if both.any() else 0,
+        mean_difference=float(d_sig.mean()) if n_signal else 0.0, flip_mean=flip_mean,
+        geometry_ok=bool(cov_frac <= tol.coverage and both.any()),
+        shading_ok=bool(fail_frac <= tol.budget and flip_mean <= tol.flip_mean),
+        fail_mask=fail, only_one=only_one, diff=diff,
+    )
+
+
+def difference_image(c: Comparison) -> Image:
+    """The difference made visible: grey = 4 × the largest channel difference, red = a pixel
+    beyond the threshold, yellow = covered by only one of the two images."""
+    g = np.clip(c.diff.astype(np.int32) * 4, 0, 255).astype(np.uint8)
+    out = np.repeat(g[:, :, None], 3, axis=2)
+    out[c.fail_mask] = FAIL_RGB
+    out[c.only_one] = (255, 220, 0)
+    return out
+
+
+def leak_image(student: Image, unlit: Mask, leak: Mask) -> Image:
+    """Where the light leaks: the unlit region tinted blue, leaking pixels red (brighter
+    where the leak is brighter), the rest of the student's image dimmed."""
+    base = (student.astype(np.float32) * 0.5).astype(np.uint8)
+    out = base.copy()
+    out[unlit] = (0.5 * base[unlit] + 0.5 * np.array(UNLIT_RGB)).astype(np.uint8)
+    level = student.max(axis=2).astype(np.float32) / 255.0
+    red = np.stack([128 + 127 * level, 20 * level, 20 * level], axis=-1).astype(np.uint8)
+    out[leak] = red[leak]
+    return out
+
+
+def shrink(img: Image, max_side: int) -> Image:
+    """Downscale (box filter through Pillow, deterministic) so the longer side ≤ max_side."""
+    h, w = img.shape[:2]
+    if max(h, w) <= max_side:
+        return img
+    from PIL import Image as PILImage
+
+    k = max_side / max(h, w)
+    size = (max(1, round(w * k)), max(1, round(h * k)))
+    out: Image = np.asarray(PILImage.fromarray(np.ascontiguousarray(img)).resize(
+        size, PILImage.Resampling.BOX))
+    return out
+
+
+def to_height(img: Image, height: int) -> Image:
+    """Scale (box filter) to ``height`` rows, keeping the aspect: frames of different sizes
+    shown at one height show an undeformed body at one size (lengths are in units of H)."""
+    h, w = img.shape[:2]
+    if h <= height:
+        return img
+    from PIL import Image as PILImage
+
+    size = (max(1, round(w * height / h)), height)
+    out: Image = np.asarray(PILImage.fromarray(np.ascontiguousarray(img)).resize(
+        size, PILImage.Resampling.BOX))
+    return out

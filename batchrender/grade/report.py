@@ -1,0 +1,237 @@
+"""Writers: a student's ``report.json``, evidence images and page; the class's
+``summary.csv`` and ``index.html`` (a sortable table with thumbnails, self-contained: no
+script, style or font is fetched from anywhere).
+
+Layout under the output folder::
+
+    <student>/report.json            findings, scores, measures (no timings: deterministic)
+    <student>/<item>.<label>.png     evidence: submission, reference, difference (or where)
+    <student>/<item>.png             the same side by side
+    <student>/thumb.png              the student's scene, small
+    <student>/index.html             the report as a page
+    summary.csv                      one row per student, one column per rubric item
+    index.html                       the class
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import io
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..output import atomic_write, write_json, write_png
+from .results import CODES, Image, SubmissionResult, rounded
+from .rubric import Rubric
+
+RESERVED = {"index.html", "summary.csv", "timing.json"}
+_LABEL = re.compile(r"[^A-Za-z0-9_.-]+")
+GAP = 6
+
+
+def _file(item: str, label: str) -> str:
+    return f"{item}.{_LABEL.sub('_', label)}.png"
+
+
+def strip(images: Sequence[Image]) -> Image:
+    """Images side by side on a grey ground, tops aligned, GAP pixels apart."""
+    h = max(i.shape[0] for i in images)
+    w = sum(i.shape[1] for i in images) + GAP * (len(images) - 1)
+    out = np.full((h, w, 3), 64, np.uint8)
+    x = 0
+    for img in images:
+        out[: img.shape[0], x: x + img.shape[1]] = img[..., :3]
+        x += img.shape[1] + GAP
+    return out
+
+
+def _clean_dir(d: Path) -> None:
+    """Remove what an earlier run wrote here (only our own kinds of file)."""
+    if not d.is_dir():
+        return
+    for p in d.iterdir():
+        if p.is_file() and (p.suffix in (".png", ".json") or p.name == "index.html"):
+            p.unlink()
+
+
+def submission_dict(res: SubmissionResult, rubric: Rubric, rubric_name: str,
+                    files: dict[str, dict[str, str]]) -> dict[str, Any]:
+    return {
+        "student": res.student,
+        "folder": res.folder,
+        "rubric": {"title": rubric.title, "file": rubric_name},
+        "score": rounded(res.score),
+        "max": rounded(res.max_points),
+        "findings": [f.as_dict() for f in res.findings],
+        "items": [i.as_dict(files.get(i.id, {})) for i in res.items],
+        "objects": res.objects,
+        "thumbnail": "thumb.png" if res.thumbnail is not None else None,
+    }
+
+
+def write_submission(out_dir: Path, res: SubmissionResult, rubric: Rubric,
+                     rubric_name: str = "") -> Path:
+    """``out_dir/<student>/``: report.json, the evidence images, thumb.png, index.html."""
+    d = out_dir / res.student
+    _clean_dir(d)
+    d.mkdir(parents=True, exist_ok=True)
+    files: dict[str, dict[str, str]] = {}
+    for item in res.items:
+        if not item.images:
+            continue
+        names = {}
+        for label, img in item.images.items():
+            names[label] = _file(item.id, label)
+            write_png(d / names[label], img)
+        names["side_by_side"] = f"{item.id}.png"
+        write_png(d / names["side_by_side"], strip(list(item.images.values())))
+        files[item.id] = names
+    if res.thumbnail is not None:
+        write_png(d / "thumb.png", res.thumbnail)
+    data = submission_dict(res, rubric, rubric_name, files)
+    write_json(d / "report.json", data)
+    atomic_write(d / "index.html", student_page(data).encode())
+    return d
+
+
+# ---- the class ---------------------------------------------------------------------------------
+def write_class(out_dir: Path, results: Sequence[SubmissionResult], rubric: Rubric,
+                rubric_name: str = "") -> None:
+    ids = [i.id for i in rubric.items]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["student", "score", "max", *ids, "findings"])
+    for r in results:
+        by = {i.id: i for i in r.items}
+        w.writerow([r.student, f"{r.score:g}", f"{r.max_points:g}",
+                    *(f"{by[k].score:g}" if k in by else "" for k in ids),
+                    " ".join(dict.fromkeys(f.code for f in r.all_findings()))])
+    atomic_write(out_dir / "summary.csv", buf.getvalue().encode())
+    atomic_write(out_dir / "index.html", class_page(results, rubric, rubric_name).encode())
+
+
+_STYLE = """
+body { font: 14px/1.4 system-ui, sans-serif; margin: 1.5em; color: #222; }
+h1 { font-size: 1.4em; margin: 0 0 .3em; }
+table { border-collapse: collapse; }
+th, td { border: 1px solid #ccc; padding: 4px 8px; text-align: left; vertical-align: middle; }
+th { background: #eee; cursor: pointer; user-select: none; white-space: nowrap; }
+th.sorted-asc::after { content: " ▲"; } th.sorted-desc::after { content: " ▼"; }
+td.pass { background: #d8f3d8; } td.fail { background: #f8d4d4; }
+td.not_run { background: #e6e6e6; color: #666; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+img.thumb { display: block; max-width: 160px; max-height: 120px; }
+.codes { font-family: ui-monospace, monospace; font-size: 12px; color: #933; }
+.finding { margin: .3em 0; padding: .3em .6em; border-left: 4px solid #c33; background: #fbeeee; }
+.item { margin: 1.2em 0; } .item h3 { margin: .2em 0; font-size: 1.05em; }
+figure { display: inline-block; margin: 0 8px 8px 0; } figcaption { font-size: 12px; color: #555; }
+figure img { image-rendering: pixelated; border: 1px solid #999; max-width: 400px; }
+.muted { color: #666; }
+"""
+
+_SORT = """
+document.querySelectorAll('table.sortable').forEach(function (table) {
+  table.querySelectorAll('th').forEach(function (th, col) {
+    th.addEventListener('click', function () {
+      var asc = !th.classList.contains('sorted-asc');
+      table.querySelectorAll('th').forEach(function (h) {
+        h.classList.remove('sorted-asc', 'sorted-desc'); });
+      th.classList.add(asc ? 'sorted-asc' : 'sorted-desc');
+      var body = table.tBodies[0];
+      var rows = Array.prototype.slice.call(body.rows);
+      rows.sort(function (a, b) {
+        var x = a.cells[col].getAttribute('data-sort'), y = b.cells[col].getAttribute('data-sort');
+        var nx = parseFloat(x), ny = parseFloat(y);
+        var c = (!isNaN(nx) && !isNaN(ny)) ? nx - ny : x.localeCompare(y);
+        return asc ? c : -c;
+      });
+      rows.forEach(function (r) { body.appendChild(r); });
+    });
+  });
+});
+"""
+
+
+def _e(x: object) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def class_page(results: Sequence[SubmissionResult], rubric: Rubric, rubric_name: str) -> str:
+    heads = ["", "student", "score"] + [i.id for i in rubric.items] + ["findings"]
+    titles = ["thumbnail", "student folder", f"of {rubric.max_points:g} points"] + [
+        f"{i.title} ({i.points:g} points)" for i in rubric.items] + ["finding codes"]
+    rows = []
+    for r in results:
+        by = {i.id: i for i in r.items}
+        thumb = (f'<img class="thumb" src="{_e(r.student)}/thumb.png" alt="{_e(r.student)}">'
+                 if r.thumbnail is not None else '<span class="muted">—</span>')
+        cells = [f'<td data-sort="{_e(r.student)}">{thumb}</td>',
+                 f'<td data-sort="{_e(r.student)}"><a href="{_e(r.student)}/index.html">'
+                 f"{_e(r.student)}</a></td>",
+                 f'<td class="num" data-sort="{r.score:g}">{r.score:g} / {r.max_points:g}</td>']
+        for item in rubric.items:
+            it = by.get(item.id)
+            if it is None:
+                cells.append('<td data-sort="-1"></td>')
+                continue
+            tip = "; ".join(f.message for f in it.findings) or it.reason or it.status
+            mark = {"pass": "✓", "fail": "✗", "not_run": "–"}[it.status]
+            cells.append(f'<td class="{it.status} num" data-sort="{it.score:g}" '
+                         f'title="{_e(tip)}">{mark} {it.score:g}</td>')
+        codes = " ".join(dict.fromkeys(f.code for f in r.all_findings()))
+        cells.append(f'<td class="codes" data-sort="{_e(codes)}">{_e(codes)}</td>')
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    head = "".join(f'<th title="{_e(t)}">{_e(h)}</th>' for h, t in zip(heads, titles,
+                                                                       strict=True))
+    legend = "".join(f"<li><code>{_e(k)}</code>: {_e(v)}</li>" for k, v in CODES.items())
+    return (f"<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>Grades: {_e(rubric.title)}</title><style>{_STYLE}</style></head><body>\n"
+            f"<h1>Grades</h1><p>{_e(rubric.title)}"
+            f"{' — rubric ' + _e(rubric_name) if rubric_name else ''}. "
+            f"{len(results)} submissions. Click a column's head to sort.</p>\n"
+            f'<table class="sortable" id="grades"><thead><tr>{head}</tr></thead>\n<tbody>\n'
+            + "\n".join(rows) + "\n</tbody></table>\n"
+            f"<h2>Finding codes</h2><ul>{legend}</ul>\n<script>{_SORT}</script></body></html>\n")
+
+
+def student_page(data: dict[str, Any]) -> str:
+    parts = [f"<h1>{_e(data['student'])}: {data['score']:g} / {data['max']:g}</h1>",
+             f"<p class=\"muted\">{_e(data['rubric']['title'])}. "
+             "<a href=\"../index.html\">All students</a> · "
+             "<a href=\"report.json\">report.json</a></p>"]
+    if data["findings"]:
+        parts.append("<h2>The submission</h2>")
+        parts += [_finding(f) for f in data["findings"]]
+    for it in data["items"]:
+        mark = {"pass": "✓ passed", "fail": "✗ failed", "not_run": "– not run"}[it["status"]]
+        parts.append(f'<div class="item"><h3>{_e(it["id"])}: {mark}, {it["score"]:g} of '
+                     f'{it["points"]:g} points</h3><div class="muted">{_e(it["title"])}'
+                     + (f" — {_e(it['reason'])}" if it["reason"] else "") + "</div>")
+        parts += [_finding(f) for f in it["findings"]]
+        imgs = {k: v for k, v in it["images"].items() if k != "side_by_side"}
+        if imgs:
+            parts.append("<div>" + "".join(
+                f'<figure><img src="{_e(v)}" alt="{_e(k)}"><figcaption>{_e(k)}</figcaption>'
+                "</figure>" for k, v in imgs.items()) + "</div>")
+        parts.append("</div>")
+    if data["objects"]:
+        rows = "".join(f"<tr><td>{_e(o['name'])}</td><td>{_e(o['material'])}</td>"
+                       f"<td>{_e(o['role'] or '?')}</td>"
+                       f"<td>{'own' if o['own_shader'] else 'built-in'}</td>"
+                       f"<td>{_e(o['vertex'] or '')} {_e(o['fragment'] or '')}</td></tr>"
+                       for o in data["objects"])
+        parts.append("<h2>Bodies in the scene</h2><table><thead><tr><th>body</th>"
+                     "<th>material</th><th>role</th><th>shader</th><th>files</th></tr></thead>"
+                     f"<tbody>{rows}</tbody></table>")
+    return (f"<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>"
+            f"{_e(data['student'])}</title><style>{_STYLE}</style></head><body>\n"
+            + "\n".join(parts) + "\n</body></html>\n")
+
+
+def _finding(f: dict[str, Any]) -> str:
+    return (f'<div class="finding"><code>{_e(f["code"])}</code> {_e(f["message"])}</div>')

@@ -1,0 +1,118 @@
+"""What grading produces: findings, item results, a submission's result (all picklable, so
+a worker process sends them to the parent as they are made).
+
+A :class:`Finding` is one thing wrong, in one place: a stable ``code`` (listed in
+:data:`CODES`), the rubric ``item`` it belongs to (``None`` for the whole submission), one
+line of text and its evidence — numbers in ``evidence`` and, for the images, labels in
+``images`` whose pixels travel in the :class:`ItemResult`. Nothing here holds a timing, so
+grading the same folder twice gives equal results.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: every finding code, with what it means (the README's table is made from this)
+CODES: dict[str, str] = {
+    # the submission as a whole
+    "missing_scene": "the rubric's scene file is not in the submission",
+    "unsafe_path": "a path leads outside the submission's folder ('..', absolute, a link out)",
+    "scene_error": "the scene file does not validate or its meshes do not load",
+    "compile_error": "a GLSL file does not compile or link (file:line: error)",
+    "limit_triangles": "the scene has more triangles than the rubric allows",
+    "limit_mesh_size": "a mesh file is larger than the rubric allows",
+    "time_limit": "the worker did not finish within the wall-clock limit (an endless loop?)",
+    "memory_limit": "the worker ran out of its address-space limit",
+    "worker_crashed": "the worker process died (signal or exit code)",
+    "internal_error": "a grader bug: reported, the other items go on",
+    # one rubric item
+    "no_shader": "the scene has no material with the student's own shader for this role",
+    "missing_input": "a shader does not read an input the item requires",
+    "geometry": "the bodies' silhouettes differ from the reference's (transforms)",
+    "mismatch": "the shading differs from the reference beyond the tolerance",
+    "leak": "specular light on the unlit side",
+    "too_few_objects": "fewer bodies in the scene than the item asks for",
+    "missing_role": "no body uses a shader of this role (or only a built-in one)",
+    "deform": "a body's silhouette changes shape between frame sizes",
+    "render_error": "the scene could not be rendered at some size",
+}
+
+Status = Literal["pass", "fail", "not_run"]
+Image = NDArray[np.uint8]  #: (H, W, 3) uint8, top row first
+
+
+def rounded(obj: Any, digits: int = 6) -> Any:
+    """Floats rounded to ``digits`` significant digits (the report's numbers are stable
+    across runs and readable), numpy scalars made plain, non-finite floats made None."""
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, bool) or obj is None or isinstance(obj, int | str):
+        return obj
+    if isinstance(obj, float):
+        if not math.isfinite(obj):
+            return None
+        return float(f"{obj:.{digits}g}")
+    if isinstance(obj, dict):
+        return {str(k): rounded(v, digits) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [rounded(v, digits) for v in obj]
+    return str(obj)
+
+
+@dataclass
+class Finding:
+    code: str
+    item: str | None
+    message: str
+    evidence: dict[str, Any] = field(default_factory=dict)
+    images: list[str] = field(default_factory=list)  #: labels of the item's images
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"code": self.code, "item": self.item, "message": self.message,
+                "evidence": rounded(self.evidence), "images": list(self.images)}
+
+
+@dataclass
+class ItemResult:
+    id: str
+    title: str
+    points: float
+    status: Status
+    score: float = 0.0
+    findings: list[Finding] = field(default_factory=list)
+    measures: dict[str, Any] = field(default_factory=dict)  #: the numbers behind the verdict
+    images: dict[str, Image] = field(default_factory=dict)  #: label → pixels
+    reason: str | None = None  #: why an item was not run
+
+    def as_dict(self, image_files: dict[str, str]) -> dict[str, Any]:
+        return {"id": self.id, "title": self.title, "status": self.status,
+                "score": rounded(self.score), "points": rounded(self.points),
+                "reason": self.reason, "measures": rounded(self.measures),
+                "images": dict(image_files),
+                "findings": [f.as_dict() for f in self.findings]}
+
+
+@dataclass
+class SubmissionResult:
+    student: str  #: output folder name
+    folder: str  #: the submission folder's own name
+    findings: list[Finding] = field(default_factory=list)  #: submission-level ones
+    items: list[ItemResult] = field(default_factory=list)
+    objects: list[dict[str, Any]] = field(default_factory=list)  #: bodies, roles, shaders
+    thumbnail: Image | None = None
+
+    @property
+    def score(self) -> float:
+        return float(sum(i.score for i in self.items))
+
+    @property
+    def max_points(self) -> float:
+        return float(sum(i.points for i in self.items))
+
+    def all_findings(self) -> list[Finding]:
+        return self.findings + [f for i in self.items for f in i.findings]

@@ -1,0 +1,20 @@
+#version 330 core
+// The constant material needs only the transform.
+
+layout(location = 0) in vec3 position;
+
+uniform mat4 modelMatrix;
+uniform mat4 viewMatrix;
+
+// the template's projection: glm::perspective(radians(60), 4 / 3, 0.1, 100)
+mat4 perspective(float fovy, float aspect, float near, float far) {
+    float f = 1.0 / tan(fovy / 2.0);
+    return mat4(f / aspect, 0.0, 0.0, 0.0,
+                0.0, f, 0.0, 0.0,
+                0.0, 0.0, (far + near) / (near - far), -1.0,
+                0.0, 0.0, 2.0 * far * near / (near - far), 0.0);
+}
+
+void main() {
+    gl_Position = perspective(radians(60.0), 4.0 / 3.0, 0.1, 100.0) * viewMatrix * modelMatrix * vec4(position, 1.0);
+}
