@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -141,20 +142,24 @@ class BuiltinMesh(Model):
     decimals: int | None = Field(None, ge=1, le=9)
 
 
+def _relative(v: str) -> str:
+    try:
+        check_relative(v)
+    except UnsafePath as e:
+        raise PydanticCustomError("path", "{why}", {"why": str(e)}) from None
+    return v
+
+
+#: A path relative to the scene's (or submission's) folder that cannot leave it by its
+#: spelling; links are checked when the file is opened (paths.resolve_inside).
+RelPath = Annotated[str, AfterValidator(_relative)]
+
+
 class FileMesh(Model):
     """A mesh file inside the scene's folder: trimesh formats or the course's C headers."""
 
-    file: str
+    file: RelPath
     decimals: int | None = Field(None, ge=1, le=9)
-
-    @field_validator("file")
-    @classmethod
-    def _relative(cls, v: str) -> str:
-        try:
-            check_relative(v)
-        except UnsafePath as e:
-            raise PydanticCustomError("path", "{why}", {"why": str(e)}) from None
-        return v
 
 
 def _mesh_tag(v: Any) -> str | None:
@@ -180,17 +185,8 @@ MeshSpec = Annotated[
 class CustomShader(Model):
     """A pair of GLSL files next to the scene, following the course's conventions."""
 
-    vertex: str
-    fragment: str
-
-    @field_validator("vertex", "fragment")
-    @classmethod
-    def _relative(cls, v: str) -> str:
-        try:
-            check_relative(v)
-        except UnsafePath as e:
-            raise PydanticCustomError("path", "{why}", {"why": str(e)}) from None
-        return v
+    vertex: RelPath
+    fragment: RelPath
 
 
 def _shader_tag(v: Any) -> str | None:

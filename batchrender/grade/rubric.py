@@ -18,8 +18,7 @@ from functools import cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
-from pydantic_core import PydanticCustomError
+from pydantic import Discriminator, Field, Tag, ValidationError
 
 from ..errors import Issue, SceneError, json_path
 from ..gpu import DEFAULT_ALIASES
@@ -28,6 +27,7 @@ from ..scene import (
     CustomShader,
     Model,
     Name,
+    RelPath,
     Scene,
     SizeText,
     parse_size,
@@ -188,20 +188,9 @@ class SubmissionLayout(Model):
     whose words occurs in the fragment file's name, the vertex file's name or the
     material's name (checked in that order, case-insensitive)."""
 
-    scene: str = "scene.json"
+    scene: RelPath = "scene.json"
     roles: dict[Role, tuple[Annotated[str, Field(min_length=1, max_length=32)], ...]] = Field(
         default_factory=_default_role_names)
-
-    @field_validator("scene")
-    @classmethod
-    def _relative(cls, v: str) -> str:
-        from ..paths import UnsafePath, check_relative
-
-        try:
-            check_relative(v)
-        except UnsafePath as e:
-            raise PydanticCustomError("path", "{why}", {"why": str(e)}) from None
-        return v
 
 
 class Rubric(Model):
