@@ -151,8 +151,9 @@ class Silhouette:
                    None if slack is None else float(slack))
 
 
-#: memory bounds for :func:`measure`: rows are read in bands of about this many pixels, and
-#: the per-row and per-column histograms hold at most this many cells per chunk of labels
+#: memory bounds for :func:`measure_labels`: rows are read in bands of about this many
+#: pixels; the per-object tables are indexed by label, so :func:`measure` first renumbers
+#: node indices densely when the largest is not below this many cells
 BAND_PIXELS = 1 << 21
 CHUNK_CELLS = 1 << 23
 
@@ -164,97 +165,132 @@ def measure(ids: NDArray[np.int32], names: Sequence[str], *,
     roundness allowance of a sphere centred in view (:func:`sphere_expectations`); objects
     not in it get no roundness expectation.
 
-    Computed from per-row and per-column histograms of the labelled pixels (their count,
-    and the sum of x per row): each labelled pixel is touched a fixed few times however
-    many objects there are, in bands of rows and chunks of node indices so that memory
-    stays bounded.
+    The map is renumbered into :func:`measure_labels`' labels (index + 1); a batch's
+    frames arrive as labels straight from the id pass.
     """
-    h, w = ids.shape
-    top = int(ids.max()) if ids.size else -1
-    if top < 0:
+    if not ids.size or int(ids.max()) < 0:
         return []
+    index_of = None
+    if int(ids.max()) + 1 >= CHUNK_CELLS:  # sparse, large indices: number them 1 … m
+        index_of = np.unique(ids[ids >= 0])
+        labels = np.where(ids >= 0, np.searchsorted(index_of, ids) + 1, 0)
+    else:
+        labels = ids.astype(np.int64) + 1
+    return measure_labels(labels, names, bottom_up=False, round_slack=round_slack,
+                          index_of=index_of)
+
+
+def measure_labels(labels: NDArray[np.integer[Any]], names: Sequence[str], *,
+                   bottom_up: bool = True, round_slack: Mapping[int, float] | None = None,
+                   index_of: NDArray[np.integer[Any]] | None = None) -> list[Silhouette]:
+    """Every object in ``labels : (H, W)`` non-negative integers — 0 for none, k + 1 for
+    node k (or for node ``index_of[k]``) — with rows bottom first when ``bottom_up`` (the
+    id pass as GL reads it back, :attr:`batchrender.render.Frame.labels`) else top first.
+    Otherwise as :func:`measure`.
+
+    Computed from **runs**: in the flattened map, each maximal stretch of one non-zero
+    label within a row is a run between two boundaries — a position where the value
+    changes (one comparison pass) or a row starts. A run of label k in image row j over
+    columns [c0, c1) adds n = c1 − c0 pixels, Σx and Σx² in closed form (x = c + ½ − W/2),
+    n·y, n·y² and y·Σx (y = H/2 − j − ½) to k's moments; its two ends are two cracks (a
+    different neighbour or the frame's edge). The cracks between rows come from one more
+    comparison of each row with the next, plus the top and bottom rows. So the frame is
+    passed over a fixed few times, however many objects, and the rest scales with the runs
+    (about the objects' height in pixels), not the pixels.
+    """
+    h, w = labels.shape
+    if h == 0 or w == 0:
+        return []
+    top = int(labels.max())
+    if top <= 0:
+        return []
+    n_tab = top + 1  # tables indexed by label; 0 (the background) is dropped at the end
+    cnt, sx, sxx = np.zeros(n_tab), np.zeros(n_tab), np.zeros(n_tab)
+    sy, syy, sxy = np.zeros(n_tab), np.zeros(n_tab), np.zeros(n_tab)
+    cracks = np.zeros(n_tab, np.int64)
+    big = np.iinfo(np.int64).max
+    jmin, jmax = np.full(n_tab, big), np.full(n_tab, -1)
+    cmin, cmax = np.full(n_tab, big), np.full(n_tab, -1)
+    a = 0.5 - w / 2  # x of column c's centre = c + a (pixels from the centre)
     step = max(1, BAND_PIXELS // w)
-    bands = [(r, min(h, r + step)) for r in range(0, h, step)]
-    # pixel centres in pixels from the frame centre, y up (divided by H at the end)
-    xs = np.arange(w) + 0.5 - w / 2
-    ys = h / 2 - (np.arange(h) + 0.5)
-    cracks = _crack_counts(ids, top + 1, bands)
+
+    def add(values: NDArray[np.integer[Any]], into: NDArray[np.int64]) -> None:
+        into += np.bincount(values, minlength=n_tab)
+
+    for r0 in range(0, h, step):
+        r1 = min(h, r0 + step)
+        flat = labels[r0:r1].reshape(-1)
+        # boundaries: where the value changes, and where a row starts
+        b = np.union1d(np.flatnonzero(flat[1:] != flat[:-1]) + 1, np.arange(0, flat.size, w))
+        starts = b[flat[b] != 0]
+        # exclusive ends: a boundary after a non-zero value (also at a row start: the run
+        # before it ended the previous row), and the band's end after its last row's run
+        ends = b[1:][flat[b[1:] - 1] != 0]
+        if flat[-1] != 0:
+            ends = np.append(ends, flat.size)
+        if starts.size:
+            lab = flat[starts].astype(np.intp)
+            row, c0 = np.divmod(starts, w)
+            c1 = (ends - row * w).astype(np.float64)
+            j = (h - 1 - (r0 + row)) if bottom_up else (r0 + row)
+            n = c1 - c0
+            s1 = (c0 + c1 - 1) * n / 2  # Σ c over [c0, c1)
+            s2 = _squares(c1 - 1) - _squares(c0 - 1.0)  # Σ c²
+            x1 = s1 + n * a  # Σ x
+            x2 = s2 + 2 * a * s1 + n * a * a  # Σ x²
+            y = h / 2 - j - 0.5
+            for into, weight in ((cnt, n), (sx, x1), (sxx, x2), (sy, n * y),
+                                 (syy, n * y * y), (sxy, x1 * y)):
+                into += np.bincount(lab, weight, n_tab)
+            np.minimum.at(jmin, lab, j)
+            np.maximum.at(jmax, lab, j)
+            np.minimum.at(cmin, lab, c0)
+            np.maximum.at(cmax, lab, c1.astype(np.int64) - 1)
+            cracks += 2 * np.bincount(lab, minlength=n_tab)  # a crack at either end of a run
+        below = min(r1, h - 1)  # cracks between row r and r + 1, for r in [r0, below)
+        if below > r0:
+            upper, lower = labels[r0:below].reshape(-1), labels[r0 + 1:below + 1].reshape(-1)
+            d = np.flatnonzero(upper != lower)
+            add(upper[d], cracks)
+            add(lower[d], cracks)
+    add(labels[0], cracks)  # the frame's top and bottom edges
+    add(labels[h - 1], cracks)
+
     slack = round_slack or {}
     out: list[Silhouette] = []
-    per_chunk = max(1, CHUNK_CELLS // (h + w))
-    for lo in range(0, top + 1, per_chunk):  # node indices lo … lo + k − 1
-        k = min(per_chunk, top + 1 - lo)
-        by_row = np.zeros((h, k))  # pixels of each node per row
-        x_by_row = np.zeros((h, k))  # Σ x of each node's pixels per row
-        by_col = np.zeros((w, k))  # pixels of each node per column
-        for r0, r1 in bands:
-            band = ids[r0:r1]
-            mask = (band >= lo) & (band < lo + k)
-            rr, cc = np.nonzero(mask)
-            if not rr.size:
-                continue
-            node = band[mask].astype(np.intp) - lo  # row-major, as np.nonzero
-            b = r1 - r0
-            key = rr * k + node  # cell (row in band, node)
-            by_row[r0:r1] = np.bincount(key, minlength=b * k).reshape(b, k)
-            x_by_row[r0:r1] = np.bincount(key, xs[cc], b * k).reshape(b, k)
-            by_col += np.bincount(cc * k + node, minlength=w * k).reshape(w, k)
-        n = by_row.sum(axis=0)
-        seen = np.flatnonzero(n)
-        if not seen.size:
-            continue
-        rows, xrow, cols, n = by_row[:, seen], x_by_row[:, seen], by_col[:, seen], n[seen]
-        mx, my = (xs @ cols) / n, (ys @ rows) / n
+    for lab_k in np.flatnonzero(cnt[1:]) + 1:
+        i = int(index_of[lab_k - 1]) if index_of is not None else int(lab_k) - 1
+        n_k = cnt[lab_k]
+        mx, my = sx[lab_k] / n_k, sy[lab_k] / n_k
         # covariance of the union of pixel squares = covariance of the centres + 1/12 px²
-        vxx = np.maximum((xs * xs) @ cols / n - mx * mx, 0.0) + 1.0 / 12.0
-        vyy = np.maximum((ys * ys) @ rows / n - my * my, 0.0) + 1.0 / 12.0
-        vxy = (ys @ xrow) / n - mx * my
-        row_hit, col_hit = rows > 0, cols > 0
-        rmin, rmax = row_hit.argmax(axis=0), h - 1 - row_hit[::-1].argmax(axis=0)
-        cmin, cmax = col_hit.argmax(axis=0), w - 1 - col_hit[::-1].argmax(axis=0)
-        for j, i in enumerate(int(v) + lo for v in seen):
-            half_tr = (vxx[j] + vyy[j]) / 2  # eigenvalues of [[vxx, vxy], [vxy, vyy]]
-            rad = math.hypot((vxx[j] - vyy[j]) / 2, vxy[j])
-            l1, l2 = half_tr + rad, max(half_tr - rad, 0.0)
-            angle = math.degrees(0.5 * math.atan2(2 * vxy[j], vxx[j] - vyy[j]))
-            if angle <= -90.0:
-                angle += 180.0
-            out.append(Silhouette(
-                index=i, name=names[i] if i < len(names) else f"#{i}",
-                inside=bool(rmin[j] > 0 and rmax[j] < h - 1 and cmin[j] > 0 and cmax[j] < w - 1),
-                pixels=int(n[j]), area=float(n[j]) / (h * h),
-                bbox=(float((cmin[j] - w / 2) / h), float((h / 2 - (rmax[j] + 1)) / h),
-                      float((cmax[j] + 1 - w / 2) / h), float((h / 2 - rmin[j]) / h)),
-                centroid=(float(mx[j] / h), float(my[j] / h)),
-                major=2.0 * math.sqrt(l1) / h, minor=2.0 * math.sqrt(l2) / h, angle=angle,
-                perimeter=float(cracks[i]) / h,
-                round_slack=slack.get(i),
-            ))
+        vxx = max(sxx[lab_k] / n_k - mx * mx, 0.0) + 1.0 / 12.0
+        vyy = max(syy[lab_k] / n_k - my * my, 0.0) + 1.0 / 12.0
+        vxy = sxy[lab_k] / n_k - mx * my
+        half_tr = (vxx + vyy) / 2  # eigenvalues of [[vxx, vxy], [vxy, vyy]]
+        rad = math.hypot((vxx - vyy) / 2, vxy)
+        l1, l2 = half_tr + rad, max(half_tr - rad, 0.0)
+        angle = math.degrees(0.5 * math.atan2(2 * vxy, vxx - vyy))
+        if angle <= -90.0:
+            angle += 180.0
+        j0, j1, c_0, c_1 = int(jmin[lab_k]), int(jmax[lab_k]), int(cmin[lab_k]), int(cmax[lab_k])
+        out.append(Silhouette(
+            index=i, name=names[i] if i < len(names) else f"#{i}",
+            inside=bool(j0 > 0 and j1 < h - 1 and c_0 > 0 and c_1 < w - 1),
+            pixels=int(n_k), area=float(n_k) / (h * h),
+            bbox=(float((c_0 - w / 2) / h), float((h / 2 - (j1 + 1)) / h),
+                  float((c_1 + 1 - w / 2) / h), float((h / 2 - j0) / h)),
+            centroid=(float(mx / h), float(my / h)),
+            major=2.0 * math.sqrt(l1) / h, minor=2.0 * math.sqrt(l2) / h, angle=angle,
+            perimeter=float(cracks[lab_k]) / h,
+            round_slack=slack.get(i),
+        ))
     return out
 
 
-def _crack_counts(ids: NDArray[np.int32], n: int,
-                  bands: Sequence[tuple[int, int]]) -> NDArray[np.intp]:
-    """Per label < n: pixel edges it shares with a different label or the frame's edge."""
-    h = ids.shape[0]
-    total = np.zeros(n, np.intp)
-
-    def add(values: NDArray[np.int32]) -> None:
-        v = values[values >= 0]
-        total[:] += np.bincount(v, minlength=n)[:n]
-
-    for r0, r1 in bands:
-        pairs = [(ids[r0:r1, :-1], ids[r0:r1, 1:])]  # left | right
-        if r0 + 1 < h:
-            below = min(r1, h - 1)
-            pairs.append((ids[r0:below], ids[r0 + 1:below + 1]))  # above / below
-        for a, b in pairs:
-            diff = a != b
-            add(a[diff])
-            add(b[diff])
-    for edge in (ids[0, :], ids[-1, :], ids[:, 0], ids[:, -1]):
-        add(edge)
-    return total
+def _squares(m: NDArray[np.floating[Any]] | NDArray[np.integer[Any]] | float) -> Any:
+    """Σ c² for c = 0 … m (m ≥ −1): m(m + 1)(2m + 1)/6, exact in float64 up to 2⁵³."""
+    m = np.asarray(m, np.float64)
+    return m * (m + 1) * (2 * m + 1) / 6
 
 
 # ---- roundness expectations -------------------------------------------------------------------
@@ -369,10 +405,11 @@ class FrameMeasurer:
         self.scene = scene
         self.spheres = scene_spheres(scene)
 
-    def __call__(self, ids: NDArray[np.int32]) -> list[Silhouette]:
-        h, w = ids.shape
+    def __call__(self, labels: NDArray[np.uint16]) -> list[Silhouette]:
+        """``labels``: the id pass as read back (:attr:`batchrender.render.Frame.labels`)."""
+        h, w = labels.shape
         slack = sphere_expectations(self.scene, w, h, self.spheres)
-        return measure(ids, self.scene.node_names, round_slack=slack)
+        return measure_labels(labels, self.scene.node_names, round_slack=slack)
 
 
 # ---- across sizes ---------------------------------------------------------------------------

@@ -9,11 +9,13 @@ and ``validate`` start fast.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from . import __version__
 
@@ -47,7 +49,15 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--size", action="append", metavar="WxH", dest="sizes",
                    help="render at this size instead of the scene's sizes (repeatable)")
     r.add_argument("--png-level", type=int, default=None, choices=range(10), metavar="0-9",
-                   help="PNG zlib compression level (default: 1, see the README)")
+                   help="PNG zlib compression level (default: 2, see the README)")
+    r.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                   help="render in N processes: this one and N - 1 spawned workers "
+                        "(default: 1)")
+    r.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="where to render: local (default) or a Dask cluster (needs "
+                        "--scheduler and pip install 'batchrender[dask]')")
+    r.add_argument("--scheduler", metavar="ADDRESS",
+                   help="the Dask scheduler's address, e.g. tcp://10.0.0.1:8786")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     r.add_argument("--shard", metavar="K/N",
                    help="render only shard K of N of the (scene, size) pairs (stable per pair)")
@@ -92,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command in MODULE_COMMANDS:
         run: int = importlib.import_module(MODULE_COMMANDS[args.command][0]).run(args)
         return run
-    return _render(args)
+    return _render(args, as_program=argv is None)
 
 
 def _validate(files: Sequence[Path]) -> int:
@@ -110,12 +120,73 @@ def _validate(files: Sequence[Path]) -> int:
     return EXIT_FAILED if bad else EXIT_OK
 
 
-def _render(args: argparse.Namespace) -> int:
+def _executor_error(args: argparse.Namespace) -> str | None:
+    """What is wrong with ``--jobs`` / ``--executor`` / ``--scheduler``, if anything."""
+    if args.jobs < 1:
+        return f"--jobs: expected N ≥ 1, got {args.jobs}"
+    if args.executor == "dask" and args.jobs != 1:
+        return "--jobs is for the local executor; a Dask cluster has its own workers"
+    if args.scheduler is not None and args.executor != "dask":
+        return "--scheduler needs --executor dask"
+    if args.executor == "dask":
+        import importlib.util
+
+        if importlib.util.find_spec("distributed") is None:
+            return ("--executor dask needs the 'distributed' package: "
+                    "pip install 'batchrender[dask]'")
+        if args.scheduler is None:
+            return ("--executor dask needs --scheduler ADDRESS (the Dask scheduler, e.g. "
+                    "tcp://10.0.0.1:8786)")
+    return None
+
+
+def _render(args: argparse.Namespace, as_program: bool = False) -> int:
+    """``as_program``: this process is the command (``main()`` with the process's own
+    arguments), not a caller rendering in its own process (tests). Then the cyclic garbage
+    collector stays off while the ≈ 10⁵ long-lived objects of the imports (pydantic's
+    validators, numpy, the GL bindings) are made, and they are frozen out of every later
+    collection — including the one at exit (−50 ms for the benchmark's batch of 60 frames,
+    1.08 → 1.02–1.05 s; bench/throughput.py)."""
+    problem = _executor_error(args)
+    if problem:
+        print(f"batchrender: {problem}", file=sys.stderr)
+        return EXIT_USAGE
+    if as_program:
+        gc.disable()
+    pool = None
+    if args.jobs > 1:  # spawn the workers first: their start overlaps our imports and plan
+        from .errors import ContextUnavailable
+        from .executors import ProcessPool, WorkerConfig
+        from .output import DEFAULT_PNG_LEVEL
+
+        level = DEFAULT_PNG_LEVEL if args.png_level is None else args.png_level
+        try:
+            pool = ProcessPool(args.jobs, WorkerConfig(str(args.out.resolve()), level,
+                                                       not args.no_check))
+        except ContextUnavailable as e:
+            print(f"batchrender: {e}", file=sys.stderr)
+            return EXIT_USAGE
+    try:
+        return _render_with(args, pool, as_program)
+    finally:
+        if pool is not None:
+            pool.close()
+        if as_program:
+            gc.freeze()  # all that is left lives until exit: its final collection skips it
+
+
+def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
     from .batch import parse_shard, run_batch
-    from .check import summary_lines
     from .errors import ContextUnavailable
+    from .executors import ExecutorUnavailable
+    from .gpu import Gpu  # noqa: F401  (imported now, frozen below with the rest)
     from .output import DEFAULT_PNG_LEVEL
+    from .render import SceneRenderer  # noqa: F401
     from .scene import parse_size
+
+    if as_program:
+        gc.freeze()  # the imports' objects: no collection walks them again
+        gc.enable()  # a long batch's renderers form cycles: the collector must run
 
     try:
         for s in args.sizes or ():
@@ -137,10 +208,13 @@ def _render(args: argparse.Namespace) -> int:
         result = run_batch(args.scenes, args.out, sizes=args.sizes,
                            png_level=DEFAULT_PNG_LEVEL if args.png_level is None
                            else args.png_level, progress=say, shard=shard,
-                           check=not args.no_check)
-    except ContextUnavailable as e:
+                           check=not args.no_check, jobs=args.jobs,
+                           executor=pool or args.executor, scheduler=args.scheduler)
+    except (ContextUnavailable, ExecutorUnavailable) as e:
         print(f"batchrender: {e}", file=sys.stderr)
         return EXIT_USAGE
+    from .check import summary_lines
+
     if args.junit:
         from .junit import write_junit
 

@@ -1,8 +1,14 @@
 """GPU resources, cached on the one context: programs, vertex buffers, framebuffers.
 
 Scenes and meshes never hold GL handles; they are keys here. Each program is compiled once
-per context, each mesh uploaded once, framebuffers kept per (kind, size, samples) with a
-small LRU so a batch of many sizes does not hoard memory.
+per context, each mesh uploaded once; framebuffers (per kind, size, samples) and the numpy
+readback buffers (per kind and shape) are kept in least-recently-used caches bounded by
+count and bytes, large enough for a batch's working set (every size of a scene, MSAA and
+the id pass included) so that a frame never allocates — a fresh buffer is faulted in page
+by page during glReadPixels (20.8 ms instead of 1.0 ms for a 1920×1080 RGBA frame,
+bench/throughput.py) — and small enough that a long batch of many sizes keeps its memory
+flat. :meth:`Gpu.trim` releases the programs and vertex buffers no live scene uses beyond a
+bound (a batch of many submissions with their own shaders or meshes would otherwise grow).
 
 Depth: where the context allows (OpenGL 4.5, or ARB_clip_control with direct state
 access), depth is "reversed Z" — ``glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)``, a
@@ -14,9 +20,11 @@ them from about 20 units on: bench/hard_cases.py). Otherwise the standard 24-bit
 
 from __future__ import annotations
 
+import weakref
 from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import moderngl
 import numpy as np
@@ -53,23 +61,30 @@ GL_ZERO_TO_ONE = 0x935F
 GL_NEGATIVE_ONE_TO_ONE = 0x935E
 GL_CLIP_DEPTH_MODE = 0x935D
 GL_DEPTH_COMPONENT32F = 0x8CAC
+GL_COLOR_BUFFER_BIT = 0x4000
+GL_NEAREST = 0x2600
 
 
 class _DepthControl:
-    """The two GL 4.5 entry points reversed Z needs and moderngl does not wrap —
-    ``glClipControl`` and ``glNamedRenderbufferStorageMultisample`` — loaded through
-    ``eglGetProcAddress`` (the context is EGL's, :mod:`batchrender.gl`). They act on the
-    context current on this thread, which is the one context of this process."""
+    """The GL 4.5 entry points moderngl does not wrap — for reversed Z ``glClipControl`` and
+    ``glNamedRenderbufferStorageMultisample``; ``glBlitNamedFramebuffer`` for an MSAA resolve
+    of the colour alone — loaded through ``eglGetProcAddress`` (the context is EGL's,
+    :mod:`batchrender.gl`). They act on the context current on this thread, which is the
+    one context of this process."""
 
     def __init__(self, ctx: moderngl.Context) -> None:
         import ctypes
-        import ctypes.util
 
         exts = ctx.extensions
         if ctx.version_code < 450 and not {"GL_ARB_clip_control",
                                            "GL_ARB_direct_state_access"} <= exts:
             raise OSError("needs OpenGL 4.5 or GL_ARB_clip_control + direct state access")
-        egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
+        try:  # the usual soname first: find_library runs ldconfig in a subprocess
+            egl = ctypes.CDLL("libEGL.so.1")
+        except OSError:
+            import ctypes.util
+
+            egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
         get = egl.eglGetProcAddress
         get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
         u, i = ctypes.c_uint, ctypes.c_int
@@ -83,6 +98,7 @@ class _DepthControl:
         self._clip_control = load("glClipControl", u, u)
         self._storage = load("glNamedRenderbufferStorageMultisample", u, i, u, i, i)
         self._get_integer = load("glGetIntegerv", u, ctypes.POINTER(i))
+        self._blit = load("glBlitNamedFramebuffer", u, u, i, i, i, i, i, i, i, i, u, u)
         self._int = i
 
     def set(self, reversed_z: bool) -> bool:
@@ -100,6 +116,14 @@ class _DepthControl:
                     samples: int) -> None:
         """Re-specify a depth renderbuffer's storage as 32-bit float (same size, samples)."""
         self._storage(int(rb.glo), samples, GL_DEPTH_COMPONENT32F, width, height)
+
+    def resolve_color(self, dst: moderngl.Framebuffer, src: moderngl.Framebuffer,
+                      width: int, height: int) -> None:
+        """Resolve ``src``'s samples into ``dst``: the colour only (moderngl's
+        ``copy_framebuffer`` resolves the depth too, which a frame never reads: 16.5 →
+        12.2 ms at 1920×1080 with 4 samples on llvmpipe; the same pixels)."""
+        self._blit(int(src.glo), int(dst.glo), 0, 0, width, height, 0, 0, width, height,
+                   GL_COLOR_BUFFER_BIT, GL_NEAREST)
 
 
 @dataclass(eq=False)
@@ -130,6 +154,53 @@ class Program:
 
 _FLOAT_SIZES = {"f": 4, "i": 4, "I": 4, "d": 8, "?": 4}
 
+V = TypeVar("V")
+
+
+class LruCache(Generic[V]):
+    """Entries by key, least recently used first out, bounded by ``count`` entries and
+    ``nbytes`` bytes (each entry's size given when it is put); the entry just put is always
+    kept, however large. ``release`` is called on every entry that leaves."""
+
+    def __init__(self, count: int, nbytes: int, release: Callable[[V], None]) -> None:
+        self.count, self.nbytes, self._release = count, nbytes, release
+        self._entries: OrderedDict[Hashable, tuple[V, int]] = OrderedDict()
+        self.bytes = 0  #: the entries' total size
+
+    def get(self, key: Hashable) -> V | None:
+        hit = self._entries.get(key)
+        if hit is None:
+            return None
+        self._entries.move_to_end(key)
+        return hit[0]
+
+    def put(self, key: Hashable, value: V, size: int) -> V:
+        self.pop(key)
+        self._entries[key] = (value, size)
+        self.bytes += size
+        while len(self._entries) > 1 and (len(self._entries) > self.count
+                                          or self.bytes > self.nbytes):
+            self.pop(next(iter(self._entries)))
+        return value
+
+    def pop(self, key: Hashable) -> None:
+        hit = self._entries.pop(key, None)
+        if hit is not None:
+            self.bytes -= hit[1]
+            self._release(hit[0])
+
+    def clear(self) -> None:
+        while self._entries:
+            self.pop(next(iter(self._entries)))
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def keys(self) -> list[Hashable]:
+        """Least recently used first."""
+        return list(self._entries)
+
+
 
 def _uniform_bytes(u: moderngl.Uniform) -> int:
     # dimension: components per element (mat4 = 16); array_length: elements
@@ -139,7 +210,17 @@ def _uniform_bytes(u: moderngl.Uniform) -> int:
 class Gpu:
     """Everything GL for one context. Create one per process (or worker) and reuse it."""
 
-    FRAMEBUFFERS_KEPT = 6
+    #: framebuffers and readback buffers kept: a scene at five sizes with MSAA and the id pass
+    #: uses 15 framebuffers (≈ 280 MB at the benchmark's sizes) and 10 buffers (≈ 37 MB)
+    FRAMEBUFFERS_KEPT = 24
+    FRAMEBUFFER_BYTES = 512 << 20
+    BUFFERS_KEPT = 16
+    BUFFER_BYTES = 256 << 20
+    #: beyond those a live scene uses, :meth:`trim` keeps this many programs (the built-in
+    #: variants are a few dozen; each submission's own shaders are more) and vertex buffers
+    PROGRAMS_KEPT = 64
+    MESHES_KEPT = 64
+    MESH_BYTES_KEPT = 256 << 20
 
     def __init__(self, ctx: moderngl.Context | None = None,
                  aliases: dict[str, tuple[str, ...]] | None = None,
@@ -161,11 +242,16 @@ class Gpu:
         self.depth_format = ("float32, reversed Z" if self.reversed_z
                              else "24-bit fixed point, standard")
         self.aliases = aliases or DEFAULT_ALIASES
-        self._programs: dict[tuple[ProgramSpec, str], Program | ShaderError] = {}
-        self._vbos: dict[str, moderngl.Buffer] = {}
-        self._vaos: dict[tuple[str, int], moderngl.VertexArray] = {}
-        self._fbos: OrderedDict[tuple[Any, ...], tuple[moderngl.Framebuffer, list[Any]]] = (
+        #: in order of last use (least recent first), for :meth:`trim`
+        self._programs: OrderedDict[tuple[ProgramSpec, str], Program | ShaderError] = (
             OrderedDict())
+        self._vbos: OrderedDict[str, moderngl.Buffer] = OrderedDict()
+        self._vaos: dict[tuple[str, int], moderngl.VertexArray] = {}
+        self._fbos: LruCache[tuple[moderngl.Framebuffer, list[Any]]] = LruCache(
+            self.FRAMEBUFFERS_KEPT, self.FRAMEBUFFER_BYTES, self._release_framebuffer)
+        self._scratch: LruCache[np.ndarray[Any, Any]] = LruCache(
+            self.BUFFERS_KEPT, self.BUFFER_BYTES, lambda _buf: None)
+        self._renderers: weakref.WeakSet[Any] = weakref.WeakSet()
         self.compiled: list[str] = []  #: labels of programs compiled, in order (for the report)
 
     # ---- programs ---------------------------------------------------------------------------
@@ -183,6 +269,8 @@ class Gpu:
             except ShaderError as e:
                 hit = e
             self._programs[key] = hit
+        else:
+            self._programs.move_to_end(key)
         if isinstance(hit, ShaderError):
             raise hit
         return hit
@@ -237,6 +325,8 @@ class Gpu:
             vbo = self._vbos.get(mesh.key)
             if vbo is None:
                 vbo = self._vbos[mesh.key] = self.ctx.buffer(mesh.vertices.tobytes())
+            else:
+                self._vbos.move_to_end(mesh.key)
             pos, nrm = program.attributes
             if pos is None:
                 raise ShaderError(f"{program.spec.vertex}: no input at location 0 (position)")
@@ -244,6 +334,62 @@ class Gpu:
             vao = self.ctx.vertex_array(program.glo, [(vbo, fmt, *names)])
             self._vaos[key] = vao
         return vao
+
+    def register(self, renderer: Any) -> None:
+        """A scene renderer on this context (it has ``bound_programs`` and ``mesh_keys``):
+        :meth:`trim` never releases what it uses, until it is closed or collected."""
+        self._renderers.add(renderer)
+
+    def unregister(self, renderer: Any) -> None:
+        self._renderers.discard(renderer)
+
+    def trim(self) -> None:
+        """Release what no registered renderer uses, beyond the bounds: programs beyond
+        :attr:`PROGRAMS_KEPT` (least recently fetched first; a cached compile error counts
+        as one), vertex buffers beyond :attr:`MESHES_KEPT` or :attr:`MESH_BYTES_KEPT`, with
+        the vertex arrays that use either. A program or mesh needed again later is simply
+        built again."""
+        self.activate()
+        live = list(self._renderers)
+        live_programs = {id(p) for r in live for p in r.bound_programs}
+        live_meshes = {k for r in live for k in r.mesh_keys}
+        idle = [k for k, p in self._programs.items() if id(p) not in live_programs]
+        for key in idle[:max(0, len(idle) - self.PROGRAMS_KEPT)]:
+            p = self._programs.pop(key)
+            if isinstance(p, Program):
+                for vk in [vk for vk in self._vaos if vk[1] == id(p)]:
+                    self._vaos.pop(vk).release()
+                p.glo.release()
+                p.owner = None
+        idle_meshes = [k for k in self._vbos if k not in live_meshes]
+        kept, count = sum(self._vbos[k].size for k in idle_meshes), len(idle_meshes)
+        for mesh_key in idle_meshes:
+            if kept <= self.MESH_BYTES_KEPT and count <= self.MESHES_KEPT:
+                break
+            vbo = self._vbos.pop(mesh_key)
+            kept, count = kept - vbo.size, count - 1
+            for vk in [vk for vk in self._vaos if vk[0] == mesh_key]:
+                self._vaos.pop(vk).release()
+            vbo.release()
+
+    @property
+    def resources(self) -> dict[str, int]:
+        """How many of each GL resource are alive, and the bytes the caches hold (tests)."""
+        return {"programs": sum(isinstance(p, Program) for p in self._programs.values()),
+                "vertex_buffers": len(self._vbos), "vertex_arrays": len(self._vaos),
+                "framebuffers": len(self._fbos), "framebuffer_bytes": self._fbos.bytes,
+                "buffers": len(self._scratch), "buffer_bytes": self._scratch.bytes}
+
+    # ---- readback buffers -------------------------------------------------------------------
+    def scratch(self, kind: str, shape: tuple[int, ...], dtype: Any) -> np.ndarray[Any, Any]:
+        """A numpy buffer to read a frame back into, reused per (kind, shape, dtype) on this
+        context: its contents are overwritten by the next frame of that kind and shape."""
+        key = (kind, shape, np.dtype(dtype).str)
+        buf = self._scratch.get(key)
+        if buf is None:
+            buf = np.empty(shape, dtype=dtype)
+            self._scratch.put(key, buf, buf.nbytes)
+        return buf
 
     # ---- framebuffers -----------------------------------------------------------------------
     def begin_pass(self, fbo: moderngl.Framebuffer,
@@ -262,34 +408,44 @@ class Gpu:
                     samples: int = 0) -> moderngl.Framebuffer:
         """``kind``: ``"color"`` (RGBA8 + depth, optionally multisampled), ``"float"`` (RGBA
         float32 + depth: the shader's output before 8-bit rounding, for tests) or ``"id"``
-        (one float channel + depth, never multisampled). The depth buffer is float32 with
-        reversed Z, else 24-bit. Cached; least recently used released."""
+        (one 16-bit unsigned integer channel + depth, never multisampled). The depth buffer
+        is float32 with reversed Z, else 24-bit. Cached; least recently used released."""
         key = (kind, width, height, samples)
         hit = self._fbos.get(key)
         if hit is not None:
-            self._fbos.move_to_end(key)
             return hit[0]
         ctx = self.ctx
+        texel = {"color": 4, "float": 16, "id": 2}.get(kind)  # bytes per colour sample
+        if texel is None:
+            raise ValueError(kind)
         if kind == "color":
             color = ctx.renderbuffer((width, height), 4, samples=samples)
         elif kind == "float":
             color = ctx.renderbuffer((width, height), 4, samples=samples, dtype="f4")
-        elif kind == "id":
-            color = ctx.renderbuffer((width, height), 1, dtype="f4")
         else:
-            raise ValueError(kind)
+            color = ctx.renderbuffer((width, height), 1, dtype="u2")
         depth = ctx.depth_renderbuffer((width, height), samples=samples)
         if self.reversed_z and self._control is not None:
             self._control.float_depth(depth, width, height, samples)
         fbo = ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
-        self._fbos[key] = (fbo, [color, depth])
-        while len(self._fbos) > self.FRAMEBUFFERS_KEPT:
-            _, (old, parts) = self._fbos.popitem(last=False)
-            self._unbind(old)
-            old.release()
-            for p in parts:
-                p.release()
+        size = width * height * max(samples, 1) * (texel + 4)  # colour + depth per sample
+        self._fbos.put(key, (fbo, [color, depth]), size)
         return fbo
+
+    def resolve(self, dst: moderngl.Framebuffer, src: moderngl.Framebuffer) -> None:
+        """Resolve the multisampled ``src`` into ``dst`` (same size): the colour alone where
+        the context has ``glBlitNamedFramebuffer``, else moderngl's copy (colour + depth)."""
+        if self._control is not None:
+            self._control.resolve_color(dst, src, *src.size)
+        else:
+            self.ctx.copy_framebuffer(dst, src)
+
+    def _release_framebuffer(self, entry: tuple[moderngl.Framebuffer, list[Any]]) -> None:
+        fbo, parts = entry
+        self._unbind(fbo)
+        fbo.release()
+        for p in parts:
+            p.release()
 
     def _unbind(self, fbo: moderngl.Framebuffer) -> None:
         """Bind the default framebuffer (0) instead of ``fbo`` before it is released:
@@ -316,18 +472,15 @@ class Gpu:
             vao.release()
         for vbo in self._vbos.values():
             vbo.release()
-        for fbo, parts in self._fbos.values():
-            self._unbind(fbo)
-            fbo.release()
-            for p in parts:
-                p.release()
+        self._fbos.clear()
         for p in self._programs.values():
             if isinstance(p, Program):
                 p.glo.release()
+                p.owner = None
         self._vaos.clear()
         self._vbos.clear()
-        self._fbos.clear()
         self._programs.clear()
+        self._scratch.clear()
 
 
 def f32(*values: Any) -> bytes:

@@ -18,7 +18,6 @@ import json
 import math
 import os
 import struct
-import tempfile
 from pathlib import Path
 from typing import Any, Literal
 
@@ -37,15 +36,25 @@ _BAND_BYTES = 1 << 18  #: rows handed to zlib-ng at a time
 
 
 def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` so that ``path`` is either the old file or the whole new one."""
+    """Write ``data`` so that ``path`` is either the old file or the whole new one: into a
+    new file next to it (``.<name>.<random>.tmp``, created exclusively, so writers on other
+    processes or machines sharing the folder never collide), then renamed over it. The file
+    gets the usual permissions (0666 less the umask). (Not :mod:`tempfile`: importing it
+    costs ≈ 10 ms of every process's start.)"""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    while True:
+        tmp = path.parent / f".{path.name}.{os.urandom(6).hex()}.tmp"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            break
+        except FileExistsError:  # pragma: no cover - 2⁴⁸ names
+            continue
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        Path(tmp).replace(path)
+        tmp.replace(path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

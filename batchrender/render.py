@@ -31,23 +31,43 @@ from .shaders import ProgramSpec
 
 @dataclass
 class Frame:
-    """A rendered frame. ``rgba : (H, W, 4) uint8``, top row first (a view of the readback
-    buffer: copy it before the next render if you keep it). ``ids : (H, W) int32`` node index
-    per pixel, -1 for the background, or None when the id pass was not asked for."""
+    """A rendered frame. ``image : (H, W, 4 | 3) uint8``, top row first — RGBA, or RGB when
+    rendered with ``rgb=True``; :attr:`rgba` and :attr:`rgb` view it. It is a view of the
+    context's readback buffer, which every renderer on that Gpu shares: copy it before the
+    next render on it if you keep it. ``ids : (H, W) int32`` node index per pixel, -1 for
+    the background (its own array), or None when not asked for.
+
+    ``labels``: the id pass as read back, when asked for — ``(H, W) uint16``, **bottom row
+    first** (GL's order), 0 for the background and k + 1 for node k; the context's buffer
+    like ``image``. This is what :class:`batchrender.check.FrameMeasurer` measures, without
+    any conversion."""
 
     width: int
     height: int
-    rgba: NDArray[np.uint8]
+    image: NDArray[np.uint8]
     ids: NDArray[np.int32] | None
     draw_ms: float
     readback_ms: float
     samples: int  #: MSAA samples actually used
     supersample: int
     notes: list[str] = field(default_factory=list)
+    labels: NDArray[np.uint16] | None = None
+
+    @property
+    def rgba(self) -> NDArray[np.uint8]:
+        """``(H, W, 4)``: the frame with its alpha (not there when rendered ``rgb=True``)."""
+        if self.image.shape[2] != 4:
+            raise ValueError("this frame was read back as RGB (render(..., rgb=True))")
+        return self.image
+
+    @rgba.setter
+    def rgba(self, value: NDArray[np.uint8]) -> None:
+        self.image = value
 
     @property
     def rgb(self) -> NDArray[np.uint8]:
-        return self.rgba[..., :3]
+        """``(H, W, 3)``, a view."""
+        return self.image[..., :3]
 
 
 class Camera:
@@ -200,7 +220,10 @@ class SceneRenderer:
         self.background = (*r.background, 1.0)
         self.samples = min(r.msaa, gpu.info.max_samples) if r.msaa > 1 else 0
         self.supersample = r.supersample
-        self._buffers: dict[tuple[str, int, int], NDArray[np.uint8] | NDArray[np.float32]] = {}
+        if len(scene.node_names) >= 1 << 16:  # the id pass writes node + 1 into 16 bits
+            raise LimitExceeded(f"{len(scene.node_names)} nodes; the id pass holds at most "
+                                f"{(1 << 16) - 1}")
+        gpu.register(self)  # what it uses stays on the context (Gpu.trim) until close()
 
     def programs(self) -> None:
         """Compile (or fetch) every program this scene needs; raises the first ShaderError."""
@@ -212,6 +235,21 @@ class SceneRenderer:
     def bound_programs(self) -> list[Program]:
         """The programs set up for this scene so far (colour and id passes), for checks."""
         return [b.program for b in self._bindings.values()]
+
+    @property
+    def mesh_keys(self) -> set[str]:
+        """The meshes this scene draws (keys of the context's vertex buffers)."""
+        return {d.item.mesh.key for d in self._draws}
+
+    def close(self) -> None:
+        """Done with this scene: the shared programs forget it (their ``owner``), so nothing
+        on the context keeps the scene alive. The renderer must not be used afterwards."""
+        for b in self._bindings.values():
+            if b.program.owner is b:
+                b.program.owner = None
+        self._bindings.clear()
+        self._draws = []
+        self.gpu.unregister(self)
 
     def _binding(self, spec: ProgramSpec, override: str) -> _Binding:
         key = (spec, override)
@@ -234,22 +272,30 @@ class SceneRenderer:
             raise LimitExceeded(f"{what} is {width * k * height * k} pixels; at most "
                                 f"{MAX_PIXELS} a frame")
 
-    def render(self, width: int, height: int, *, ids: bool = False) -> Frame:
+    def render(self, width: int, height: int, *, ids: bool = False,
+               labels: bool = False, rgb: bool = False) -> Frame:
         """Draw and read back. The colour comes from an RGBA8 target (MSAA resolved and
-        supersampling box-filtered as the scene asks); ``ids`` adds the object-id pass."""
+        supersampling box-filtered as the scene asks), read back as RGBA, or as RGB with
+        ``rgb`` (what a PNG needs: llvmpipe's RGB readback plus packing its rows costs less
+        than packing RGB out of RGBA, bench/throughput.py); ``ids`` adds the object-id pass
+        as ``Frame.ids``, ``labels`` as ``Frame.labels`` (the raw readback; no conversion)."""
         self.check_size(width, height)
         self.gpu.activate()
         k = self.supersample
         t0 = time.perf_counter()
         rgba_gl = self._color_pass(width * k, height * k)
         t1 = time.perf_counter()
-        rgba = self._readback_color(rgba_gl, width * k, height * k)
+        rgba = self._readback_color(rgba_gl, width * k, height * k, 3 if rgb else 4)
         if k > 1:
             rgba = _box_down(rgba, k)
         t2 = time.perf_counter()
-        id_map = self._id_pass(width, height) if ids else None
+        lab = self._id_pass(width, height) if ids or labels else None
+        id_map = None
+        if ids and lab is not None:  # top row first, -1 for the background: its own array
+            id_map = lab[::-1].astype(np.int32)
+            id_map -= 1
         return Frame(width, height, rgba, id_map, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
-                     self.samples, k)
+                     self.samples, k, labels=lab if labels else None)
 
     def render_float(self, width: int, height: int) -> NDArray[np.float32]:
         """The colour pass into an RGBA float32 target, without 8-bit rounding, MSAA or
@@ -282,27 +328,24 @@ class SceneRenderer:
             gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
         if self.samples:
             resolved = gpu.framebuffer(kind, w, h, 0)
-            ctx.copy_framebuffer(resolved, fbo)
+            gpu.resolve(resolved, fbo)
             fbo = resolved
         ctx.finish()
         return fbo
 
-    def _buffer(self, kind: str, w: int, h: int, dtype: type, channels: int) -> NDArray[np.generic]:
-        key = (kind, w, h)
-        buf = self._buffers.get(key)
-        if buf is None:
-            if len(self._buffers) > 4:  # a batch of many sizes: keep only recent buffers
-                self._buffers.clear()
-            buf = self._buffers[key] = np.empty((h, w, channels), dtype=dtype)
-        return buf
-
-    def _readback_color(self, fbo: moderngl.Framebuffer, w: int, h: int) -> NDArray[np.uint8]:
-        buf = self._buffer("rgba", w, h, np.uint8, 4)
-        fbo.read_into(buf, components=4, alignment=1)
-        out: NDArray[np.uint8] = buf[::-1]  # type: ignore[assignment]
+    def _readback_color(self, fbo: moderngl.Framebuffer, w: int, h: int,
+                        channels: int = 4) -> NDArray[np.uint8]:
+        # llvmpipe reads RGBA8 straight out (0.6 ms at 1920×1080), RGB through a conversion
+        # (1.8 ms); the buffer is the context's, reused per size
+        buf = self.gpu.scratch("rgba" if channels == 4 else "rgb", (h, w, channels), np.uint8)
+        fbo.read_into(buf, components=channels, alignment=1)
+        out: NDArray[np.uint8] = buf[::-1]
         return out  # GL reads bottom row first; the image is top row first (a view)
 
-    def _id_pass(self, w: int, h: int) -> NDArray[np.int32]:
+    def _id_pass(self, w: int, h: int) -> NDArray[np.uint16]:
+        """The id pass into a 16-bit unsigned integer target (node + 1, 0 for none), read
+        back as it is — bottom row first, half the bytes of a float target, and no
+        float → int conversion (which cost 3 ms at 1920×1080)."""
         gpu, ctx = self.gpu, self.gpu.ctx
         fbo = gpu.framebuffer("id", w, h)
         self.camera.set_frame(w, h)
@@ -312,12 +355,11 @@ class SceneRenderer:
             p = self._binding(d.item.program, "id.frag").claim()
             p.set("modelMatrix", d.model)
             p.set("normalMatrix", d.normal)
-            p.set("objectId", f32(d.item.index + 1))
+            p.set("objectId", i32(d.item.index + 1))
             gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
-        buf = self._buffer("id", w, h, np.float32, 1)
-        fbo.read_into(buf, components=1, dtype="f4", alignment=1)
-        ids: NDArray[np.int32] = np.rint(buf[::-1, :, 0]).astype(np.int32) - 1
-        return ids
+        buf: NDArray[np.uint16] = gpu.scratch("id", (h, w), np.uint16)
+        fbo.read_into(buf, components=1, dtype="u2", alignment=1)
+        return buf
 
 
 def _box_down(img: NDArray[np.uint8], k: int) -> NDArray[np.uint8]:

@@ -78,6 +78,31 @@ def write_workload(folder: Path, copies: int, msaa: int | None = None) -> list[P
     return files
 
 
+def write_class_workload(folder: Path, n: int) -> list[Path]:
+    """``n`` distinct scenes as a class of submissions would be: each in its own folder with
+    its own copy of the built-in Phong shaders (so a program of its own), its own mesh file
+    (a vertex buffer of its own) and its own materials (sphere variant ``i``'s colours)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    shaders = ROOT / "shaders"
+    files = []
+    for i in range(n):
+        d = folder / f"student_{i:03d}"
+        d.mkdir(exist_ok=True)
+        for name in ("lit.vert", "lit.frag", "lighting.glsl"):
+            shutil.copyfile(shaders / name, d / name)
+        shutil.copyfile(SCENES / "models" / "icosahedron.h", d / "ico.h")
+        doc = sphere_variant(i)
+        doc["meshes"]["ico"] = {"file": "ico.h"}
+        doc["materials"]["own"] = {"shader": {"vertex": "lit.vert", "fragment": "lit.frag"},
+                                   "color": [0.8, 0.3, 0.2]}
+        doc["objects"].append({"name": "ico", "mesh": "ico", "material": "own",
+                               "transform": [{"scale": 0.6}]})
+        path = d / "scene.json"
+        path.write_text(json.dumps(doc, indent=1))
+        files.append(path)
+    return files
+
+
 def export_drawlist(scene_file: Path, dest: Path) -> Path:
     """Resolve ``scene_file`` with batchrender (no GL) and flatten it into ``dest`` (.npz)."""
     from batchrender.api import load
@@ -140,12 +165,18 @@ class ChildRun:
                            f"{self.stdout[-2000:]}\n{self.stderr[-4000:]}")
 
 
+#: every child Python caches its bytecode as an installed package does (this sandbox sets
+#: PYTHONDONTWRITEBYTECODE=1, which would make each process compile every module afresh):
+#: the same for every contender; set by bench/throughput.py to a folder of its run
+BYTECODE_ENV: dict[str, str] = {}
+
+
 def run_child(cmd: Sequence[str], env: dict[str, str] | None = None,
               cwd: Path | None = None) -> ChildRun:
     """Run ``cmd`` to completion; rusage (CPU, peak RSS) comes from wait4 on that child."""
     import tempfile
 
-    full_env = {**os.environ, **(env or {})}
+    full_env = {**os.environ, **BYTECODE_ENV, **(env or {})}
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         spawn_ns = time.time_ns()
         t0 = time.perf_counter()

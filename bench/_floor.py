@@ -2,12 +2,16 @@
 
     python bench/_floor.py --out DIR [--encoder zlib-ng|fpng] [--size WxH ...] DRAWLIST.npz...
 
-One program for every material (constant, Lambert, Phong or Blinn chosen by a uniform),
-one vertex buffer per mesh, framebuffers and readback buffers reused per size, RGB read
-back straight into a numpy buffer — top row first, because the projection flips y (so no
-flip and no RGBA→RGB copy) — and the fastest lossless encoder measured in
-bench/encoders.py, written with a plain ``open().write()``. It imports only moderngl,
-numpy and the encoder (not batchrender): the draw lists come from ``_common.export_drawlist``.
+One program per shading mode (constant, Lambert, Phong, Blinn) and light count, compiled
+with them as constants (so no per-fragment branch on the mode, a loop of known length, the
+attenuation only when a light has a linear or quadratic term — a constant term is folded
+into the light's colour), one vertex buffer per mesh, framebuffers and readback buffers
+reused per size, an MSAA resolve of the colour alone (``glBlitNamedFramebuffer``: the
+depth, which moderngl's ``copy_framebuffer`` resolves too, is never read), RGB read back
+straight into a numpy buffer — top row first, because the projection flips y (so no flip
+and no RGBA→RGB copy) — and the fastest lossless encoder measured in bench/encoders.py,
+written with a plain ``open().write()``. It imports only moderngl, numpy and the encoder
+(not batchrender): the draw lists come from ``_common.export_drawlist``.
 
 Prints one JSON line: frames, summed ms per phase, and the wall-clock time (ns) at which the
 first PNG was written.
@@ -45,40 +49,55 @@ void main() {
 
 FRAGMENT = """
 #version 330 core
+// MODE: 0 constant, 1 Lambert, 2 Phong, 3 Blinn; LIGHTS: how many; ATTENUATION: 0 or 1
 in vec3 v_world;
 in vec3 v_normal;
-uniform int mode;  // 0 constant, 1 Lambert, 2 Phong, 3 Blinn
 uniform vec3 color;
 uniform float ambient, diffuse, specular, shininess;
 uniform vec3 eye;
-uniform int light_count;
-uniform vec3 light_position[8];
-uniform vec3 light_color[8];
-uniform vec3 light_attenuation[8];
+uniform vec3 light_position[LIGHTS];
+uniform vec3 light_color[LIGHTS];
+uniform vec3 light_attenuation[LIGHTS];
 out vec4 frag;
 void main() {
-    if (mode == 0) { frag = vec4(color, 1.0); return; }
+#if MODE == 0
+    frag = vec4(color, 1.0);
+#else
     vec3 n = normalize(v_normal);
     vec3 v = normalize(eye - v_world);
     vec3 c = ambient * color;
-    for (int i = 0; i < light_count; ++i) {
+    for (int i = 0; i < LIGHTS; ++i) {
         vec3 d = light_position[i] - v_world;
         float dist = length(d);
         vec3 l = d / dist;
+#if ATTENUATION
         vec3 k = light_attenuation[i];
         float att = 1.0 / (k.x + k.y * dist + k.z * dist * dist);
+#else
+        float att = 1.0;  // the constant term is folded into light_color
+#endif
         float nl = dot(n, l);
         if (nl <= 0.0) continue;
         c += diffuse * nl * color * light_color[i] * att;
-        if (mode >= 2) {
-            float s = mode == 2 ? max(dot(reflect(-l, n), v), 0.0)
-                                : max(dot(n, normalize(l + v)), 0.0);
-            c += specular * pow(s, shininess) * light_color[i] * att;
-        }
+#if MODE >= 2
+#if MODE == 2
+        float s = max(dot(reflect(-l, n), v), 0.0);
+#else
+        float s = max(dot(n, normalize(l + v)), 0.0);
+#endif
+        c += specular * pow(s, shininess) * light_color[i] * att;
+#endif
     }
     frag = vec4(clamp(c, 0.0, 1.0), 1.0);
+#endif
 }
 """
+
+
+def variant(source: str, **defines: int) -> str:
+    """``source`` with ``#define``s after its ``#version`` line."""
+    head, _, rest = source.strip().partition("\n")
+    return "\n".join([head, *(f"#define {k} {v}" for k, v in defines.items()), rest])
 
 
 def perspective_flipped(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:
@@ -125,10 +144,29 @@ class Encoder:
                 + chunk(b"IDAT", z.compress(rows, 1)) + chunk(b"IEND", b""))
 
 
+class ColorResolve:
+    """``glBlitNamedFramebuffer`` of the colour alone (GL 4.5), through EGL."""
+
+    def __init__(self) -> None:
+        import ctypes
+
+        get = ctypes.CDLL("libEGL.so.1").eglGetProcAddress
+        get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+        u, i = ctypes.c_uint, ctypes.c_int
+        self.blit = ctypes.CFUNCTYPE(None, u, u, i, i, i, i, i, i, i, i, u, u)(
+            get(b"glBlitNamedFramebuffer"))
+
+    def __call__(self, dst: moderngl.Framebuffer, src: moderngl.Framebuffer) -> None:
+        w, h = src.size
+        self.blit(src.glo, dst.glo, 0, 0, w, h, 0, 0, w, h, 0x4000, 0x2600)  # colour, nearest
+
+
 class Floor:
     def __init__(self, encoder: str) -> None:
         self.ctx = moderngl.create_context(standalone=True, backend="egl")
-        self.prog = self.ctx.program(vertex_shader=VERTEX, fragment_shader=FRAGMENT)
+        self.programs: dict[tuple[int, int, int], moderngl.Program] = {}
+        self.vbos: dict[int, moderngl.Buffer] = {}
+        self.resolve = ColorResolve()
         self.encode = Encoder(encoder)
         self.fbos: dict[tuple[int, int, int], moderngl.Framebuffer] = {}
         self.buffers: dict[tuple[int, int], np.ndarray] = {}
@@ -144,18 +182,44 @@ class Floor:
                 self.ctx.depth_renderbuffer((w, h), samples=samples))
         return self.fbos[key]
 
+    def program(self, mode: int, lights: int, attenuation: int) -> moderngl.Program:
+        key = (mode, lights, attenuation)
+        if key not in self.programs:
+            self.programs[key] = self.ctx.program(
+                vertex_shader=VERTEX, fragment_shader=variant(
+                    FRAGMENT, MODE=mode, LIGHTS=max(lights, 1), ATTENUATION=attenuation))
+        return self.programs[key]
+
     def load(self, path: Path) -> dict[str, Any]:
         z = np.load(path)
         meta = json.loads(str(z["meta"]))
-        n_meshes = sum(k.startswith("mesh") for k in z.files)
-        vaos = [self.ctx.vertex_array(self.prog, [(self.ctx.buffer(z[f"mesh{i}"].tobytes()),
-                                                   "3f 3f", "in_position", "in_normal")])
-                for i in range(n_meshes)]
-        meta.update(vaos=vaos, world=z["world"], normal=z["normal"], view=z["view"])
+        lights = meta["lights"]
+        attenuated = int(any(li["attenuation"][1] or li["attenuation"][2] for li in lights))
+        vbos = [self.ctx.buffer(z[k].tobytes()) for k in sorted(
+            (k for k in z.files if k.startswith("mesh")), key=lambda k: int(k[4:]))]
+        draws = []  # (program, vertex array) per item; one VAO per (mesh, program)
+        vaos: dict[tuple[int, int], moderngl.VertexArray] = {}
+        for it in meta["items"]:
+            prog = self.program(it["mode"], len(lights), attenuated)
+            key = (it["mesh"], id(prog))
+            if key not in vaos:
+                names = ["in_position", "in_normal"] if "in_normal" in prog else ["in_position"]
+                fmt = "3f 3f" if len(names) == 2 else "3f 12x"
+                vaos[key] = self.ctx.vertex_array(prog, [(vbos[it["mesh"]], fmt, *names)])
+            draws.append((prog, vaos[key]))
+        colors = [np.asarray(li["color"]) / (1.0 if attenuated else li["attenuation"][0])
+                  for li in lights]
+        meta.update(draws=draws, world=z["world"], normal=z["normal"], view=z["view"],
+                    light_colors=colors)
         return meta
 
+    @staticmethod
+    def set(p: moderngl.Program, name: str, data: bytes) -> None:
+        if name in p:  # the compiler drops what a variant does not use
+            p[name].write(data)
+
     def render(self, sc: dict[str, Any], w: int, h: int, out: Path) -> None:
-        ctx, p = self.ctx, self.prog
+        ctx, put = self.ctx, self.set
         samples = min(int(sc["msaa"]), ctx.max_samples) if sc["msaa"] > 1 else 0
         t0 = time.perf_counter()
         fbo = self.fbo(w, h, samples)
@@ -164,27 +228,27 @@ class Floor:
         ctx.enable(moderngl.DEPTH_TEST)
         fbo.clear(*sc["background"], 1.0, depth=1.0)
         cam = sc["camera"]
-        vp = perspective_flipped(cam["fov_y"], w / h, cam["near"], cam["far"]) @ sc["view"]
-        p["view_projection"].write(gl_bytes(vp))
-        p["eye"].value = tuple(cam["eye"])
+        vp = gl_bytes(perspective_flipped(cam["fov_y"], w / h, cam["near"], cam["far"])
+                      @ sc["view"])
         lights = sc["lights"]
-        p["light_count"].value = len(lights)
-        for name, key in (("light_position", "position"), ("light_color", "color"),
-                          ("light_attenuation", "attenuation")):
-            arr = np.ones((8, 3), dtype=np.float32)  # the uniform arrays hold 8 lights
-            arr[:len(lights)] = [li[key] for li in lights]
-            p[name].write(arr.tobytes())
-        for i, it in enumerate(sc["items"]):
-            p["model"].write(gl_bytes(sc["world"][i]))
-            p["normal_matrix"].write(gl_bytes(sc["normal"][i]))
-            p["mode"].value = it["mode"]
-            p["color"].value = tuple(it["color"])
+        scene = [("view_projection", vp), ("eye", np.asarray(cam["eye"], np.float32).tobytes())]
+        for name, values in (("light_position", [li["position"] for li in lights]),
+                             ("light_color", sc["light_colors"]),
+                             ("light_attenuation", [li["attenuation"] for li in lights])):
+            scene.append((name, np.asarray(values, np.float32).tobytes()))
+        for p in {id(p): p for p, _ in sc["draws"]}.values():  # once per program and frame
+            for name, data in scene:
+                put(p, name, data)
+        for i, (it, (p, vao)) in enumerate(zip(sc["items"], sc["draws"], strict=True)):
+            put(p, "model", gl_bytes(sc["world"][i]))
+            put(p, "normal_matrix", gl_bytes(sc["normal"][i]))
+            put(p, "color", np.asarray(it["color"], np.float32).tobytes())
             for k in ("ambient", "diffuse", "specular", "shininess"):
-                p[k].value = it[k]
-            sc["vaos"][it["mesh"]].render(moderngl.TRIANGLES)
+                put(p, k, np.float32(it[k]).tobytes())
+            vao.render(moderngl.TRIANGLES)
         if samples:
             resolved = self.fbo(w, h, 0)
-            ctx.copy_framebuffer(resolved, fbo)
+            self.resolve(resolved, fbo)
             fbo = resolved
         ctx.finish()
         t1 = time.perf_counter()

@@ -1,16 +1,13 @@
-"""Candidate levers for batchrender's throughput, each measured on its own.
+"""The levers of phase 2, each measured on its own, in the same run as bench/throughput.py.
 
     python bench/_levers.py [--quick] --out DIR SCENE...
 
-Prototypes built from batchrender's public pieces (api, SceneRenderer, batch.Worker,
-output.encode_png) without changing them, so phase 2 knows what pays:
-
-- context creation; Python import time of the CLI and of what ``render`` pulls in;
-- readback RGBA vs RGB, and the three ways from the framebuffer to PNG bytes (RGBA view
-  as today, RGB readback + flipped view, RGB readback already top-first);
-- the object-id pass (``render(..., ids=True)``);
-- PNG encoding on a writer thread (bounded queue) while the main thread renders;
-- two worker processes (spawn) against one, with and without ``LP_NUM_THREADS=1``.
+- the resolution check at 1920×1080: phase 1's path (a float R32 id target, float → int
+  conversion, the histogram measures of bench/_phase1_check.py) against today's (a 16-bit
+  integer id target read back as it is, run-based measures);
+- ``--jobs 2``: ``LP_NUM_THREADS`` for the two processes (whole command-line runs);
+- the colour readback for the PNG: RGBA + an RGB view (phase 1) against an RGB readback;
+- what a process imports before its first frame (``-X importtime``).
 
 Prints Markdown tables.
 """
@@ -18,295 +15,302 @@ Prints Markdown tables.
 from __future__ import annotations
 
 import argparse
-import multiprocessing as mp
 import os
-import queue
 import re
 import shutil
 import statistics
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import FOUR_SPHERES, ROOT, SIZES, median_ms, python_env, size_str, table
+from _common import FOUR_SPHERES, ROOT, SIZES, median_ms, python_env, run_child, size_str, table
 
 W, H = 1920, 1080
 
+#: phase 1's id fragment shader: a float target, object k writes k + 1
+FLOAT_ID_FRAG = """#version 330 core
+uniform float objectId;
+out vec4 fragId;
+void main() { fragId = vec4(objectId, 0.0, 0.0, 1.0); }
+"""
 
-# ---- process start -------------------------------------------------------------------------
-def import_times(scene: Path, reps: int) -> list[list[str]]:
-    """Wall time of small commands (median of ``reps``) and ``-X importtime`` totals."""
-    env = {**os.environ, **python_env()}
-    py = sys.executable
 
-    def wall(cmd: list[str]) -> float:
-        ts = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                           check=False)
-            ts.append((time.perf_counter() - t0) * 1e3)
-        return statistics.median(ts)
+# ---- the check -------------------------------------------------------------------------------
+def check_levers(scenes: Sequence[Path], reps: int) -> list[list[str]]:
+    """Per scene at 1920×1080: the id pass and the measures, phase 1 against today."""
+    from batchrender.gpu import Gpu
 
-    def importtime(module: str) -> tuple[float, list[tuple[str, float]]]:
-        """Cumulative import ms of ``module``, and of each package (a name without a dot,
-        at any depth: its first import, with everything it pulls in) costing > 5 ms."""
-        r = subprocess.run([py, "-X", "importtime", "-c", f"import {module}"], env=env,
-                           capture_output=True, text=True, check=False)
-        total, roots = 0.0, {}
-        for line in r.stderr.splitlines():
-            m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|\s*(\S+)", line)
-            if not m:
-                continue
-            name, cum = m.group(3), int(m.group(2)) / 1e3
-            if name == module:
-                total = cum
-            elif "." not in name and name != module.split(".")[0] and cum > 5:
-                roots[name] = cum
-        return total, sorted(roots.items(), key=lambda kv: -kv[1])[:7]
+    gpu = Gpu()
+    try:
+        return [check_one(gpu, scene, reps) for scene in scenes]
+    finally:
+        gpu.release()
 
+
+def check_one(gpu: Any, scene: Path, reps: int) -> list[str]:
+    """Both id passes right after the colour pass, as a batch draws them (switching
+    targets costs llvmpipe ≈ 2 ms at this size either way): their cost is the frame with
+    them minus the frame without."""
+    import moderngl
+    from _phase1_check import phase1_measure
+
+    from batchrender import api
+    from batchrender.check import FrameMeasurer, sphere_expectations
+    from batchrender.gpu import f32
+    from batchrender.render import SceneRenderer
+
+    ctx = gpu.ctx
+    r = SceneRenderer(gpu, api.load(scene))
+    measurer = FrameMeasurer(r.scene)
+    r.render(W, H, labels=True)  # compile, allocate
+    old: dict[int, tuple[Any, Any]] = {}  # phase 1's id programs: the same vertex shaders
+    for d in r._draws:
+        p = gpu.program(d.item.program, "id.frag")
+        if id(p) not in old:
+            old[id(p)] = (p, ctx.program(vertex_shader=p.sources[0].text,
+                                         fragment_shader=FLOAT_ID_FRAG))
+    fbo = ctx.framebuffer([ctx.renderbuffer((W, H), 1, dtype="f4")],
+                          ctx.depth_renderbuffer((W, H)))
+    fbuf = np.empty((H, W, 1), np.float32)
+
+    def old_pass() -> np.ndarray:
+        gpu.begin_pass(fbo, (0.0, 0.0, 0.0, 0.0))
+        ctx.viewport = (0, 0, W, H)
+        cam = r.camera
+        for d in r._draws:
+            prog, glo = old[id(gpu.program(d.item.program, "id.frag"))]
+            for canonical, data in (("modelMatrix", d.model), ("normalMatrix", d.normal),
+                                    ("objectId", f32(d.item.index + 1)),
+                                    ("viewMatrix", np.asarray(cam.view, np.float32).T.tobytes()),
+                                    ("projectionMatrix",
+                                     np.asarray(cam.projection, np.float32).T.tobytes())):
+                u = prog.uniforms.get(canonical)
+                if u is not None and u.name in glo:
+                    glo[u.name].write(data)
+            ctx.vertex_array(glo, [(gpu._vbos[d.item.mesh.key], "3f 12x",
+                                    prog.attributes[0])]).render(moderngl.TRIANGLES)
+        fbo.read_into(fbuf, components=1, dtype="f4", alignment=1)
+        out: np.ndarray = np.rint(fbuf[::-1, :, 0]).astype(np.int32) - 1
+        return out
+
+    def old_frame() -> np.ndarray:
+        r.render(W, H)
+        return old_pass()
+
+    slack = sphere_expectations(r.scene, W, H)
+    names = r.scene.node_names
+    ids_old = old_frame()
+    labels = r.render(W, H, labels=True).labels
+    assert labels is not None
+    same = bool((ids_old == labels[::-1].astype(np.int32) - 1).all())
+    agree = phase1_measure(ids_old, names, round_slack=slack) == measurer(labels)
+    colour = median_ms(lambda: r.render(W, H), reps)
+    old_id = median_ms(old_frame, reps) - colour
+    new_id = median_ms(lambda: r.render(W, H, labels=True), reps) - colour
+    old_m = median_ms(lambda: phase1_measure(ids_old, names, round_slack=slack), reps)
+    new_m = median_ms(lambda: measurer(labels), reps)
+    fbo.release()
+    r.close()
+    return [scene.stem, f"{colour:.1f}", f"{old_id:.1f} + {old_m:.1f} = {old_id + old_m:.1f}",
+            f"{new_id:.1f} + {new_m:.1f} = {new_id + new_m:.1f}",
+            f"{(old_id + old_m) / (new_id + new_m):.1f}×", "yes" if same and agree else "NO"]
+
+
+# ---- jobs and LP_NUM_THREADS ---------------------------------------------------------------------
+def jobs_levers(scenes: Sequence[Path], out: Path, reps: int, copies: int) -> list[list[str]]:
+    """Whole ``batchrender --no-check`` runs: of the workload, 1 process and 2 with
+    ``LP_NUM_THREADS`` unset (batchrender's choice for --jobs: the cores shared out, 0 for
+    one core each), 1 and 2 for every process; and of a longer batch (``copies`` sphere
+    variants), where the start of a second process weighs less."""
+    from _common import write_workload
+
+    sizes = [a for s in SIZES for a in ("--size", size_str(s))]
+    long = write_workload(out / "long_scenes", copies, 0)
+    configs: list[tuple[str, int, str | None]] = [
+        ("workload", 1, None), ("workload", 2, None), ("workload", 2, "1"),
+        ("workload", 2, "2"), ("long", 1, None), ("long", 2, None)]
+    walls: dict[tuple[str, int, str | None], list[float]] = {c: [] for c in configs}
+    cpu: dict[tuple[str, int, str | None], list[float]] = {c: [] for c in configs}
+    for _ in range(reps):
+        for which, jobs, lp in configs:
+            shutil.rmtree(out / "frames", ignore_errors=True)
+            env = python_env() | ({"LP_NUM_THREADS": lp} if lp is not None else {})
+            run = run_child([sys.executable, "-m", "batchrender", "render", "-q", "--no-check",
+                             "--jobs", str(jobs), "--out", str(out / "frames"), *sizes,
+                             *map(str, scenes if which == "workload" else long)], env, ROOT)
+            walls[(which, jobs, lp)].append(run.wall_s)
+            cpu[(which, jobs, lp)].append(run.cpu_pct)
     rows = []
-    for label, cmd in [
-        ("python -c pass (interpreter)", [py, "-c", "pass"]),
-        ("python -c 'import batchrender.cli'", [py, "-c", "import batchrender.cli"]),
-        ("batchrender --help", [py, "-m", "batchrender", "--help"]),
-        ("batchrender validate SCENE", [py, "-m", "batchrender", "validate", str(scene)]),
-        ("python -c 'import batchrender.batch'", [py, "-c", "import batchrender.batch"]),
-        ("python -c 'import batchrender.api'", [py, "-c", "import batchrender.api"]),
-    ]:
-        rows.append([label, f"{wall(cmd):.0f} ms", ""])
-    for module in ("batchrender.cli", "batchrender.batch", "batchrender.api"):
-        total, heavy = importtime(module)
-        rows.append([f"-X importtime: import {module}", f"{total:.0f} ms",
-                     ", ".join(f"{k} {v:.0f}" for k, v in heavy)])
+    for (which, jobs, lp), v in walls.items():
+        wall = statistics.median(v)
+        base = statistics.median(walls[(which, 1, None)])
+        frames = len(scenes if which == "workload" else long) * len(SIZES)
+        rows.append([f"{frames} frames, --jobs {jobs}, LP_NUM_THREADS "
+                     f"{lp if lp is not None else 'unset'}",
+                     f"{wall:.2f} s ({statistics.median(cpu[(which, jobs, lp)]):.0f} % CPU)",
+                     f"{base / wall:.2f}× vs --jobs 1"])
     return rows
 
 
-def context_times(reps: int) -> list[list[str]]:
-    from batchrender import gl
-    from batchrender.gpu import Gpu
-
-    t0 = time.perf_counter()
-    ctx = gl.create_context()
-    first = (time.perf_counter() - t0) * 1e3
-    ctx.release()
-    again = []
+def gc_levers(scenes: Sequence[Path], out: Path, reps: int) -> list[list[str]]:
+    """``python -m batchrender`` (the command: the collector off during the imports, their
+    objects frozen, cli._render) against the same ``cli.main(argv)`` called as a library
+    (the collector as Python has it), interleaved."""
+    sizes = [a for s in SIZES for a in ("--size", size_str(s))]
+    args = ["render", "-q", "--no-check", "--out", str(out), *sizes, *map(str, scenes)]
+    cmds = {"python -m batchrender (the command)": [sys.executable, "-m", "batchrender", *args],
+            "cli.main(argv) (as a library: no freezing)":
+                [sys.executable, "-c", "import sys; from batchrender.cli import main; "
+                 "sys.exit(main(sys.argv[1:]))", *args]}
+    walls: dict[str, list[float]] = {k: [] for k in cmds}
     for _ in range(reps):
-        t0 = time.perf_counter()
-        g = Gpu()
-        again.append((time.perf_counter() - t0) * 1e3)
-        g.release()
-    return [["first EGL context in a process (gl.create_context)", f"{first:.0f} ms", ""],
-            ["another one, as Gpu() (context + limits)", f"{statistics.median(again):.0f} ms",
-             ""]]
+        for k, cmd in cmds.items():
+            shutil.rmtree(out, ignore_errors=True)
+            walls[k].append(run_child(cmd, python_env(), ROOT).wall_s)
+    base = statistics.median(walls[next(iter(cmds))])
+    return [[k, f"{statistics.median(v):.2f} s", f"{statistics.median(v) / base:.2f}× the command"]
+            for k, v in walls.items()]
 
 
-# ---- one frame -----------------------------------------------------------------------------
-def frame_levers(reps: int) -> list[list[str]]:
+# ---- readback for the PNG ------------------------------------------------------------------------
+def readback_levers(reps: int) -> list[list[str]]:
     from batchrender import api
     from batchrender.gpu import Gpu
     from batchrender.output import encode_png
     from batchrender.render import SceneRenderer
 
     gpu = Gpu()
-    ctx = gpu.ctx
-    rows: list[list[str]] = []
     try:
-        renderer = SceneRenderer(gpu, api.load(FOUR_SPHERES))
-        frame = renderer.render(W, H)
-        rgba_view = frame.rgba  # batchrender's frame: a flipped view of the readback buffer
-        rgb_top = np.ascontiguousarray(rgba_view[..., :3])
-        rgb_bottom = np.ascontiguousarray(rgb_top[::-1])  # RGB as glReadPixels leaves it
-
-        fbo = ctx.framebuffer([ctx.renderbuffer((W, H), 4)], ctx.depth_renderbuffer((W, H)))
-        fbo.use()
-        fbo.clear(0.1, 0.2, 0.3, 1.0)
-        ctx.finish()
+        r = SceneRenderer(gpu, api.load(FOUR_SPHERES))
+        r.render(W, H)
+        fbo = gpu.framebuffer("color", W, H, 0)
         b4 = np.empty((H, W, 4), np.uint8)
         b3 = np.empty((H, W, 3), np.uint8)
-        rb4 = median_ms(lambda: fbo.read_into(b4, components=4, alignment=1), reps)
-        rb3 = median_ms(lambda: fbo.read_into(b3, components=3, alignment=1), reps)
-        fbo.release()
-        rows += [["readback RGBA8 into a reused buffer", f"{rb4:.2f} ms", ""],
-                 ["readback RGB8 into a reused buffer", f"{rb3:.2f} ms", ""]]
-        naive = median_ms(lambda: np.ascontiguousarray(frame.rgb), reps)
-        enc_a = median_ms(lambda: encode_png(frame.rgb), reps)
-        enc_b = median_ms(lambda: encode_png(rgb_bottom[::-1]), reps)
-        enc_c = median_ms(lambda: encode_png(rgb_top), reps)
-        rows += [
-            ["np.ascontiguousarray(frame.rgb) (numpy's copy of the RGBA view)",
-             f"{naive:.2f} ms", "what Pillow-based code pays first"],
-            ["(a) today: RGBA readback, encode_png(frame.rgb) (flipped RGB view of RGBA)",
-             f"{rb4 + enc_a:.2f} ms", f"readback {rb4:.2f} + encode {enc_a:.2f}"],
-            ["(b) RGB readback, encode_png(buf[::-1]) (flip by view)",
-             f"{rb3 + enc_b:.2f} ms", f"readback {rb3:.2f} + encode {enc_b:.2f}"],
-            ["(c) RGB readback, top row first (flip by rendering), encode_png(buf)",
-             f"{rb3 + enc_c:.2f} ms", f"readback {rb3:.2f} + encode {enc_c:.2f}"],
-        ]
-        for w, h in ((W, H), (640, 480)):
-            plain = median_ms(lambda w=w, h=h: renderer.render(w, h), reps)  # type: ignore[misc]
-            with_ids = median_ms(lambda w=w, h=h: renderer.render(w, h, ids=True), reps)  # type: ignore[misc]
-            rows.append([f"render {w}x{h}: colour only vs + id pass (ids=True)",
-                         f"{plain:.1f} → {with_ids:.1f} ms",
-                         f"id pass +{with_ids - plain:.1f} ms ({with_ids / plain:.1f}×)"])
+        rgba = median_ms(lambda: fbo.read_into(b4, components=4, alignment=1), reps)
+        rgb = median_ms(lambda: fbo.read_into(b3, components=3, alignment=1), reps)
+        enc4 = median_ms(lambda: encode_png(b4[::-1, :, :3]), reps)
+        enc3 = median_ms(lambda: encode_png(b3[::-1]), reps)
+        r.close()
     finally:
         gpu.release()
-    return rows
+    return [["RGBA readback + PNG of its flipped RGB view (phase 1)",
+             f"{rgba + enc4:.2f} ms", f"readback {rgba:.2f} + encode {enc4:.2f}"],
+            ["RGB readback + PNG of its flipped view (now: render(..., rgb=True))",
+             f"{rgb + enc3:.2f} ms", f"readback {rgb:.2f} + encode {enc3:.2f}"]]
 
 
-def buffer_levers(files: Sequence[Path]) -> list[list[str]]:
-    """Readback of each new scene's first 1920×1080 frame: into the fresh numpy buffer every
-    SceneRenderer allocates for itself (today; the Worker keeps up to 64 renderers alive),
-    against one buffer per (kind, size) shared on the context (prototype: a patched
-    ``SceneRenderer._buffer``). A fresh buffer is faulted in page by page during
-    glReadPixels."""
-    from batchrender import api
-    from batchrender import render as render_mod
+# ---- MSAA resolve and the caches --------------------------------------------------------------
+def resolve_levers(reps: int) -> list[list[str]]:
+    """Resolving a 4× MSAA 1920×1080 frame: moderngl's ``copy_framebuffer`` (colour and
+    depth) against the colour-only ``Gpu.resolve``."""
     from batchrender.gpu import Gpu
 
     gpu = Gpu()
-    scenes = [api.load(f) for f in files] * 2
-    original = render_mod.SceneRenderer._buffer
-    shared: dict[tuple[str, int, int], Any] = {}
-
-    def shared_buffer(self: Any, kind: str, w: int, h: int, dtype: type,
-                      channels: int) -> Any:
-        key = (kind, w, h)
-        if key not in shared:
-            shared[key] = np.empty((h, w, channels), dtype=dtype)
-        return shared[key]
-
-    def readbacks() -> list[float]:
-        keep = [render_mod.SceneRenderer(gpu, s) for s in scenes]  # alive, as in the Worker
-        return [r.render(W, H).readback_ms for r in keep]
-
     try:
-        fresh = readbacks()
-        render_mod.SceneRenderer._buffer = shared_buffer  # type: ignore[method-assign]
-        reused = readbacks()
+        ms, one = gpu.framebuffer("color", W, H, 4), gpu.framebuffer("color", W, H, 0)
+        gpu.begin_pass(ms, (0.2, 0.3, 0.4, 1.0))
+
+        def both() -> None:
+            gpu.ctx.copy_framebuffer(one, ms)
+            gpu.ctx.finish()
+
+        def colour() -> None:
+            gpu.resolve(one, ms)
+            gpu.ctx.finish()
+
+        a, b = median_ms(both, reps), median_ms(colour, reps)
     finally:
-        render_mod.SceneRenderer._buffer = original  # type: ignore[method-assign]
         gpu.release()
-    return [["first readback of each new scene: per-renderer buffer → one per size on the "
-             "context", f"{statistics.median(fresh):.1f} → {statistics.median(reused):.1f} ms",
-             f"median of {len(fresh)} scenes at {W}x{H}"]]
+    return [["moderngl copy_framebuffer (colour + depth)", f"{a:.1f} ms", ""],
+            ["Gpu.resolve (colour only, glBlitNamedFramebuffer)", f"{b:.1f} ms",
+             f"{a / b:.2f}× faster"]]
 
 
-# ---- encoding off the render thread --------------------------------------------------------
-def pipeline(files: Sequence[Path], out: Path, threaded: bool, encoder: str | None,
-             repeat: int) -> tuple[float, int]:
-    """Render every (scene, size) ``repeat`` times and write PNGs; returns (wall s, frames).
+def cache_levers(scenes: Sequence[Path], out: Path) -> list[list[str]]:
+    """The workload with 4× MSAA and the check (every size: an MSAA, a resolved and an id
+    framebuffer, 15 in all) through one in-process worker, twice each: with phase 1's bound of
+    6 framebuffers (each frame then makes its framebuffers afresh) and with today's."""
+    import json
 
-    ``threaded``: the main thread renders and copies the frame (the readback buffer is
-    reused), one writer thread encodes and writes; a queue of 2 bounds the frames in flight.
-    """
-    from batchrender import api
-    from batchrender.gpu import Gpu
-    from batchrender.output import DEFAULT_PNG_LEVEL, atomic_write, encode_png
-    from batchrender.render import SceneRenderer
+    from _common import write_workload
 
-    gpu = Gpu()
-    renderers = [(f.stem, SceneRenderer(gpu, api.load(f))) for f in files]
-    for _, r in renderers:
-        r.render(64, 64)  # compile programs outside the timing
+    from batchrender.batch import MeshLibrary, plan
+    from batchrender.executors import InProcess, WorkerConfig
+    from batchrender.gpu import Gpu, LruCache
 
-    def write(name: str, w: int, h: int, rgb: Any) -> None:
-        png = encode_png(rgb, DEFAULT_PNG_LEVEL, encoder=encoder)  # type: ignore[arg-type]
-        atomic_write(out / name / f"{w}x{h}.png", png)
-
-    q: queue.Queue[tuple[str, int, int, Any] | None] = queue.Queue(maxsize=2)
-
-    def writer() -> None:
-        while (job := q.get()) is not None:
-            write(*job)
-
-    th = threading.Thread(target=writer) if threaded else None
-    frames = 0
-    t0 = time.perf_counter()
-    if th:
-        th.start()
-    for _ in range(repeat):
-        for name, r in renderers:
-            for w, h in SIZES:
-                f = r.render(w, h)
-                if th:
-                    q.put((name, w, h, f.rgba.copy()[..., :3]))  # the buffer is reused
-                else:
-                    write(name, w, h, f.rgb)
-                frames += 1
-    if th:
-        q.put(None)
-        th.join()
-    wall = time.perf_counter() - t0
-    gpu.release()
-    return wall, frames
-
-
-def pipeline_rows(files: Sequence[Path], out: Path, reps: int) -> list[list[str]]:
+    msaa = write_workload(out / "msaa_scenes", len(scenes) - 4, 4)
     rows = []
-    for encoder in ("zlib-ng", "pillow"):
-        res: dict[bool, list[tuple[float, int]]] = {False: [], True: []}
-        for _ in range(reps):  # interleaved, median of each
-            for threaded in (False, True):
-                shutil.rmtree(out, ignore_errors=True)
-                res[threaded].append(pipeline(files, out, threaded, encoder, 1))
-        (s, n), (t, _) = (sorted(res[k])[len(res[k]) // 2] for k in (False, True))
-        rows.append([f"{encoder}: render → encode → write, serial vs writer thread",
-                     f"{s * 1e3 / n:.1f} → {t * 1e3 / n:.1f} ms/frame",
-                     f"{s / t:.2f}× ({n} frames)"])
+    for label, kept in (("6 framebuffers kept (phase 1's bound)", 6),
+                        (f"{Gpu.FRAMEBUFFERS_KEPT} framebuffers, {Gpu.FRAMEBUFFER_BYTES >> 20} MB "
+                         "(now)", None)):
+        gpu = Gpu()
+        if kept is not None:
+            gpu._fbos = LruCache(kept, 1 << 40, gpu._release_framebuffer)
+        try:
+            walls = []
+            for _ in range(2):
+                meshes = MeshLibrary()
+                p = plan(msaa, [size_str(s) for s in SIZES], meshes)
+                ex = InProcess(WorkerConfig(str(out / "cache_frames"), 2, True), gpu, meshes)
+                t0 = time.perf_counter()
+                frames = list(ex.run(p.tasks, p.resolved))
+                walls.append(time.perf_counter() - t0)
+                ex.close()
+            made = gpu.resources["framebuffers"]
+        finally:
+            gpu.release()
+        assert all(f.status == "ok" for f in frames), json.dumps([f.error for f in frames])
+        rows.append([label, f"{1e3 * min(walls) / len(frames):.1f} ms a frame",
+                     f"{len(frames)} frames; {made} framebuffers alive at the end"])
     return rows
 
 
-# ---- worker processes ----------------------------------------------------------------------
-def _child(tasks: list[Any], out: str, lp_threads: int | None) -> tuple[int, float]:
-    """A spawned worker: one context for its lifetime, its share of the tasks in order."""
-    if lp_threads is not None:
-        os.environ["LP_NUM_THREADS"] = str(lp_threads)  # read when the context is made
-    from batchrender.batch import Worker
+# ---- imports -------------------------------------------------------------------------------------
+def import_levers(reps: int) -> list[list[str]]:
+    env = {**os.environ, **python_env()}
+    py = sys.executable
 
-    t0 = time.perf_counter()
-    worker = Worker(Path(out))
-    try:
-        ok = sum(worker.run(t).status == "ok" for t in tasks)
-    finally:
-        worker.close()
-    return ok, time.perf_counter() - t0
+    def wall(code: str) -> float:
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            subprocess.run([py, "-c", code], env=env, check=True)
+            ts.append((time.perf_counter() - t0) * 1e3)
+        return statistics.median(ts)
 
+    def heavy(code: str) -> str:
+        """Packages (a name without a dot, at any depth: its first import, with everything
+        it pulls in) costing most, and batchrender's own modules."""
+        r = subprocess.run([py, "-X", "importtime", "-c", code], env=env,
+                           capture_output=True, text=True, check=False)
+        roots: dict[str, float] = {}
+        own = 0.0
+        for line in r.stderr.splitlines():
+            m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|\s*(\S+)", line)
+            if not m:
+                continue
+            name = m.group(3)
+            if name.startswith("batchrender"):
+                own += int(m.group(1)) / 1e3
+            elif "." not in name:
+                roots.setdefault(name, int(m.group(2)) / 1e3)
+        top = sorted(roots.items(), key=lambda kv: -kv[1])[:6]
+        return ", ".join(f"{k} {v:.0f}" for k, v in top) + (
+            f"; batchrender's own modules {own:.0f}" if own else "")
 
-def processes(files: Sequence[Path], out: Path, jobs: int, lp_threads: int | None) -> float:
-    from batchrender.batch import plan
-    from batchrender.meshes import MeshLibrary
-
-    t0 = time.perf_counter()
-    tasks = plan(files, [size_str(s) for s in SIZES], MeshLibrary()).tasks
-    shares = [tasks[i::jobs] for i in range(jobs)]  # (scene, size) pairs dealt round robin
-    with mp.get_context("spawn").Pool(jobs) as pool:
-        results = pool.starmap(_child, [(s, str(out), lp_threads) for s in shares])
-    wall = time.perf_counter() - t0
-    assert sum(ok for ok, _ in results) == len(tasks), results
-    return wall
-
-
-def process_rows(files: Sequence[Path], out: Path, reps: int) -> list[list[str]]:
-    n = len(files) * len(SIZES)
-    configs = ((1, None), (1, 1), (2, None), (2, 1))
-    runs: dict[tuple[int, int | None], list[float]] = {c: [] for c in configs}
-    for _ in range(reps):  # interleaved, median of each
-        for jobs, lp in configs:
-            shutil.rmtree(out, ignore_errors=True)
-            runs[(jobs, lp)].append(processes(files, out, jobs, lp))
-    walls = {c: statistics.median(v) for c, v in runs.items()}
-    base = walls[(1, None)]
-    rows = []
-    for (jobs, lp), wall in walls.items():
-        rows.append([f"{jobs} spawned worker process{'es' if jobs > 1 else ''}, "
-                     f"LP_NUM_THREADS={lp if lp else 'default (cores)'}",
-                     f"{wall:.2f} s ({n / wall:.1f} frames/s)", f"{base / wall:.2f}× vs 1 process"])
+    rows = [["python -c pass", f"{wall('pass'):.0f} ms", ""]]
+    for label, code in (
+            ("the floor's imports (numpy, moderngl, zlib_ng)",
+             "import numpy, moderngl; from zlib_ng import zlib_ng"),
+            ("batchrender's before its first frame (batch, executors, gpu, render, resolve)",
+             "import batchrender.batch, batchrender.executors, batchrender.gpu, "
+             "batchrender.render, batchrender.resolve; from zlib_ng import zlib_ng"),
+            ("batchrender.cli (--help, validate start here)", "import batchrender.cli")):
+        rows.append([label, f"{wall(code):.0f} ms", heavy(code)])
     return rows
 
 
@@ -317,24 +321,36 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args()
     reps = 5 if a.quick else 15
-    sections: list[tuple[str, Callable[[], list[list[str]]]]] = [
-        ("process start", lambda: import_times(FOUR_SPHERES, 3 if a.quick else 7)
-         + context_times(3 if a.quick else 5)),
-        ("one 1920×1080 frame (four spheres)", lambda: frame_levers(reps)),
-        ("readback buffers (in-process prototype, SceneRenderer)",
-         lambda: buffer_levers(a.scenes)),
-        ("encoding off the render thread (in-process prototype, SceneRenderer)",
-         lambda: pipeline_rows(a.scenes, a.out / "pipeline", 1 if a.quick else 3)),
-        ("worker processes (spawn, batch.Worker, the workload at 5 sizes)",
-         lambda: process_rows(a.scenes, a.out / "jobs", 1 if a.quick else 3)),
+    shipped = sorted((ROOT / "scenes").glob("*.json"))
+    sections: list[tuple[str, list[str], Callable[[], list[list[str]]]]] = [
+        ("the resolution check at 1920×1080: phase 1 (float id target, conversion, "
+         "histograms) vs now (uint16 id target, runs); ms, median",
+         ["scene", "colour pass + readback", "phase 1: id pass + measures",
+          "now: id pass + measures", "speed-up", "same ids and measures"],
+         lambda: check_levers(shipped, reps)),
+        ("--jobs 2 and LP_NUM_THREADS (whole runs, --no-check, median; the longer batch: "
+         "the shipped scenes and 40 sphere variants)",
+         ["run", "wall", "vs 1 process"],
+         lambda: jobs_levers(a.scenes, a.out / "jobs", 1 if a.quick else 3,
+                             4 if a.quick else 40)),
+        ("the colour readback for the PNG (four spheres, 1920×1080)",
+         ["path", "ms", "detail"], lambda: readback_levers(reps)),
+        ("the 4× MSAA resolve at 1920×1080", ["path", "ms", ""],
+         lambda: resolve_levers(reps)),
+        ("the framebuffer cache (in-process, the best of 2 runs)", ["bound", "time", "detail"],
+         lambda: cache_levers(a.scenes, a.out / "cache")),
+        ("the garbage collector (whole runs of the workload, --no-check, median)",
+         ["run", "wall", "detail"], lambda: gc_levers(a.scenes, a.out / "gc", 1 if a.quick else 5)),
+        ("process start: imports", ["what", "wall (whole process)", "detail (ms)"],
+         lambda: import_levers(3 if a.quick else 7)),
     ]
-    for title, fn in sections:
+    for title, headers, fn in sections:
         try:
-            rows = fn()
-        except Exception as e:  # one broken lever (an API in flux) must not hide the others
-            rows = [["failed", f"{type(e).__name__}: {e}", ""]]
+            rows: list[list[Any]] = fn()
+        except Exception as e:  # one broken lever must not hide the others
+            rows = [["failed", f"{type(e).__name__}: {e}", *[""] * (len(headers) - 2)]]
         print(f"\n#### Lever: {title}\n")
-        print(table(["measurement", "result", "detail"], rows))
+        print(table(headers, rows))
     sys.stdout.flush()
 
 

@@ -1,6 +1,7 @@
 """Throughput of batchrender against the floor and pyrender, side by side in one run.
 
-    python bench/throughput.py [--quick] [--copies N] [--reps R] [--no-pyrender] [--keep DIR]
+    python bench/throughput.py [--quick] [--copies N] [--reps R] [--no-pyrender]
+                               [--wait-quiet S] [--keep DIR]
 
 Workload: the shipped scenes plus N copies of the four-spheres scene with varied materials
 (generated into a temporary folder), at 640×480, 1280×720, 1920×1080, 1080×1920 and
@@ -11,33 +12,37 @@ with the median wall time is reported:
 
 - **floor** (``bench/_floor.py``): the leanest moderngl draw + RGB readback + fastest
   lossless encode (zlib-ng level 1; fpng too when installed) + plain write;
-- **batchrender**: the CLI (``python -m batchrender render -q --size … SCENES``), with
-  ``--no-check`` when the CLI has it (and without, to show what the check costs);
+- **batchrender**: the CLI (``python -m batchrender render -q --size … SCENES``): with
+  ``--no-check`` (the same work as the floor and pyrender: draw, readback, PNG — what the
+  targets are about), with ``--no-check --jobs 2``, and with its defaults (the resolution
+  check on: the id pass, the measures, the cross-size check) alone and with ``--jobs 2``;
 - **pyrender 0.1.45** (``bench/_pyrender_run.py``) offscreen with EGL, in its own venv
   ``bench/.venv-pyrender`` (made on first use: ``pip install pyrender==0.1.45 zlib-ng``),
   writing PNGs as its users do (Pillow defaults) and with batchrender's encoder. pyrender
   always renders with 4× MSAA; a patched run with 0 samples is the like-for-like row for
   the MSAA-off workload.
 
-Per run: wall time, frames/s, ms per frame in draw / readback / encode / write (from each
-program's own timers; batchrender's report has encode+write as one number) and the rest
-(process start, imports, context, scene loading, the check), the child's peak RSS and CPU
-utilisation (user+sys over wall; 200 % is both cores). Then cold start, memory over a long
-run (bench/_memory.py) and the levers for phase 2 (bench/_levers.py).
+Every child Python caches its bytecode (``_common.BYTECODE_ENV``), as an installed package
+does. Per run: wall time, frames/s, ms per frame in draw / readback / encode / write (from
+each program's own timers; batchrender's report has encode+write as one number) and the
+rest (process start, imports, context, scene loading, the check, reports), the child's
+peak RSS (of the parent process: with --jobs 2, one of the two) and CPU utilisation
+(user+sys over wall, children included; 200 % is both cores). Then the targets (met or
+not), cold start, memory over a long run (bench/_memory.py) and the levers
+(bench/_levers.py).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,6 +51,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+import _common
 from _common import (
     FOUR_SPHERES,
     ROOT,
@@ -60,6 +66,7 @@ from _common import (
     run_child,
     size_str,
     table,
+    write_class_workload,
     write_workload,
 )
 
@@ -67,6 +74,14 @@ BENCH = Path(__file__).resolve().parent
 PYRENDER_VENV = BENCH / ".venv-pyrender"
 PYRENDER_PY = PYRENDER_VENV / "bin" / "python"
 PYRENDER_REQS = ["pyrender==0.1.45", "zlib-ng"]
+
+NO_CHECK = "batchrender --no-check"
+NO_CHECK_J2 = "batchrender --no-check --jobs 2"
+CHECKED = "batchrender (defaults: with the check)"
+CHECKED_J2 = "batchrender --jobs 2 (with the check)"
+PYR_PILLOW = "pyrender, Pillow default PNG"
+PYR_ZLIB = "pyrender, batchrender's encoder"
+PYR_0 = "pyrender, 0 samples (patched), batchrender's encoder"
 
 
 @dataclass
@@ -111,14 +126,7 @@ def ensure_pyrender_venv() -> str | None:
                                                  "zlib-ng") if k in have)
 
 
-def batchrender_flags() -> set[str]:
-    r = subprocess.run([sys.executable, "-m", "batchrender", "render", "--help"],
-                       capture_output=True, text=True, env={**os.environ, **python_env()},
-                       check=False)
-    return {w.strip("[],") for w in r.stdout.split() if w.startswith(("--", "[--"))}
-
-
-def contenders(pyrender: bool, flags: set[str], msaa: bool) -> list[Contender]:
+def contenders(pyrender: bool, msaa: bool) -> list[Contender]:
     py = sys.executable
     out = [Contender("floor (zlib-ng level 1)", "floor", [py, str(BENCH / "_floor.py")])]
     try:
@@ -129,19 +137,19 @@ def contenders(pyrender: bool, flags: set[str], msaa: bool) -> list[Contender]:
     except ImportError:
         pass
     cli = [py, "-m", "batchrender", "render", "-q"]
-    if "--no-check" in flags:
-        out.append(Contender("batchrender --no-check", "batchrender", [*cli, "--no-check"],
-                             python_env()))
-    out.append(Contender("batchrender (defaults)", "batchrender", cli, python_env()))
+    out += [Contender(NO_CHECK, "batchrender", [*cli, "--no-check"], python_env()),
+            Contender(NO_CHECK_J2, "batchrender", [*cli, "--no-check", "--jobs", "2"],
+                      python_env()),
+            Contender(CHECKED, "batchrender", cli, python_env()),
+            Contender(CHECKED_J2, "batchrender", [*cli, "--jobs", "2"], python_env())]
     if pyrender:
         pr = [str(PYRENDER_PY), str(BENCH / "_pyrender_run.py")]
-        out += [Contender("pyrender, Pillow default PNG", "pyrender", pr),
-                Contender("pyrender, batchrender's encoder", "pyrender",
-                          [*pr, "--encoder", "zlib-ng", "--repo", str(ROOT)])]
+        out += [Contender(PYR_PILLOW, "pyrender", pr),
+                Contender(PYR_ZLIB, "pyrender", [*pr, "--encoder", "zlib-ng", "--repo",
+                                                 str(ROOT)])]
         if not msaa:
-            out.append(Contender("pyrender, 0 samples (patched), batchrender's encoder",
-                                 "pyrender", [*pr, "--encoder", "zlib-ng", "--repo", str(ROOT),
-                                              "--no-msaa"]))
+            out.append(Contender(PYR_0, "pyrender", [*pr, "--encoder", "zlib-ng", "--repo",
+                                                     str(ROOT), "--no-msaa"]))
     return out
 
 
@@ -161,8 +169,8 @@ def summarise(c: Contender, run: ChildRun, out: Path) -> Result:
 
 
 def run_all(cs: Sequence[Contender], inputs: dict[str, list[Path]], work: Path, reps: int,
-            sizes: Sequence[str]) -> dict[str, Result]:
-    """Each contender ``reps`` times, interleaved; the median-wall run of each."""
+            sizes: Sequence[str]) -> dict[str, list[Result]]:
+    """Each contender ``reps`` times, interleaved: round r runs every contender once."""
     runs: dict[str, list[Result]] = {c.name: [] for c in cs}
     for _ in range(reps):
         for c in cs:
@@ -171,40 +179,83 @@ def run_all(cs: Sequence[Contender], inputs: dict[str, list[Path]], work: Path, 
             key = "scenes" if c.kind == "batchrender" else "drawlists"
             run = run_child(c.command(inputs[key], out, sizes), c.env, ROOT)
             runs[c.name].append(summarise(c, run, out))
+    return runs
+
+
+def median_run(runs: dict[str, list[Result]]) -> dict[str, Result]:
+    """The run with the median wall time of each contender."""
     return {k: sorted(v, key=lambda r: r.run.wall_s)[len(v) // 2] for k, v in runs.items()}
 
 
-def throughput_table(results: dict[str, Result]) -> str:
+def paired(runs: dict[str, list[Result]], a: str, b: str) -> tuple[float, float, float] | None:
+    """wall(a) / wall(b) in each round (run minutes apart, the machine's speed drifts; within
+    a round they run seconds apart): (median, min, max) over the rounds."""
+    if a not in runs or b not in runs:
+        return None
+    r = [x.run.wall_s / y.run.wall_s for x, y in zip(runs[a], runs[b], strict=True)]
+    return statistics.median(r), min(r), max(r)
+
+
+def throughput_table(runs: dict[str, list[Result]]) -> str:
     rows = []
-    for r in results.values():
+    for name, r in median_run(runs).items():
+        walls = sorted(x.run.wall_s for x in runs[name])
         n = r.frames
         per = {k: v / n for k, v in r.ms.items()}
-        rest = r.run.wall_s * 1e3 / n - sum(per.values())
         is_br = r.contender.kind == "batchrender"
-        rows.append([r.contender.name, f"{r.run.wall_s:.2f}", n, f"{n / r.run.wall_s:.1f}",
+        jobs2 = "--jobs 2" in r.contender.name
+        # with --jobs 2 the phases add up over two processes: per frame they are CPU time
+        rest = r.run.wall_s * 1e3 / n - (0 if jobs2 else sum(per.values()))
+        rows.append([r.contender.name, f"{r.run.wall_s:.2f} ({walls[0]:.2f}–{walls[-1]:.2f})",
+                     n, f"{n / r.run.wall_s:.1f}",
                      f"{per['draw']:.1f}", f"{per['readback']:.1f}",
-                     f"{per['encode']:.1f}" + (" (enc+write)" if is_br else ""),
-                     "incl." if is_br else f"{per['write']:.1f}",
-                     f"{rest:.1f}" + (f" (check {r.check_ms / n:.1f})" if r.check_ms else ""),
+                     f"{per['encode']:.1f}" + (" (+write)" if is_br else ""),
+                     "" if is_br else f"{per['write']:.1f}",
+                     ("(2 processes)" if jobs2 else f"{rest:.1f}")
+                     + (f" (check {r.check_ms / n:.1f})" if r.check_ms else ""),
                      f"{r.run.peak_rss_mb:.0f}", f"{r.run.cpu_pct:.0f} %"])
-    return table(["run", "wall s", "frames", "frames/s", "draw", "readback", "encode", "write",
-                  "rest", "peak RSS MB", "CPU"], rows)
+    return table(["run", "wall s (min–max)", "frames", "frames/s", "draw", "readback",
+                  "encode", "write", "rest", "peak RSS MB", "CPU"], rows)
 
 
-def ratios(results: dict[str, Result]) -> list[str]:
-    floor = min((r for r in results.values() if r.contender.kind == "floor"),
-                key=lambda r: r.run.wall_s)
-    lines = []
-    brs = [r for r in results.values() if r.contender.kind == "batchrender"]
-    for b in brs:
-        lines.append(f"- {b.contender.name} / {floor.contender.name}: "
-                     f"**{b.run.wall_s / floor.run.wall_s:.2f}×** the floor's wall time "
-                     "(target ≤ 1.3)")
-    for br in brs:
-        for p in (r for r in results.values() if r.contender.kind == "pyrender"):
-            lines.append(f"- {p.contender.name} / {br.contender.name}: batchrender has "
-                         f"**{p.run.wall_s / br.run.wall_s:.2f}×** pyrender's throughput")
-    return lines
+def floor_name(runs: dict[str, list[Result]]) -> str:
+    """The fastest floor (median wall)."""
+    return min((k for k, v in runs.items() if v[0].contender.kind == "floor"),
+               key=lambda k: statistics.median(x.run.wall_s for x in runs[k]))
+
+
+def targets(runs: dict[str, list[Result]], msaa: bool) -> list[list[str]]:
+    """The issue's throughput targets on this workload, as ratios of wall times paired per
+    round (:func:`paired`): median (min–max), target, met or not."""
+    fl = floor_name(runs)
+    rows: list[list[str]] = []
+
+    def row(what: str, ratio: tuple[float, float, float] | None, target: str,
+            ok: Callable[[float], bool] | None) -> None:
+        if ratio is not None:
+            med, lo, hi = ratio
+            rows.append([what, f"{med:.2f}× ({lo:.2f}–{hi:.2f})", target,
+                         "—" if ok is None else ("met" if ok(med) else "NOT met")])
+
+    row(f"{NO_CHECK} / {fl}, wall", paired(runs, NO_CHECK, fl), "≤ 1.3", lambda v: v <= 1.3)
+    row(f"{CHECKED} / {fl}, wall", paired(runs, CHECKED, fl), "(none)", None)
+    goal = 3.0 if msaa else 6.0
+    row(f"{NO_CHECK}: throughput / pyrender's (Pillow PNGs)", paired(runs, PYR_PILLOW, NO_CHECK),
+        f"≥ {goal:g}", lambda v: v >= goal)
+    row(f"{NO_CHECK_J2}: throughput / pyrender's", paired(runs, PYR_PILLOW, NO_CHECK_J2),
+        "(none)", None)
+    row(f"{CHECKED}: throughput / pyrender's", paired(runs, PYR_PILLOW, CHECKED), "(none)", None)
+    row(f"{NO_CHECK}: throughput / pyrender's with batchrender's encoder",
+        paired(runs, PYR_ZLIB, NO_CHECK), "(none)", None)
+    row(f"{NO_CHECK}: throughput / pyrender's patched to 0 samples", paired(runs, PYR_0, NO_CHECK),
+        "(none)", None)
+    row("the floor's throughput / pyrender's (the ceiling of that ratio)",
+        paired(runs, PYR_PILLOW, fl), "(none)", None)
+    row("--jobs 2 / --jobs 1, --no-check: throughput", paired(runs, NO_CHECK, NO_CHECK_J2),
+        "≥ 1.7", lambda v: v >= 1.7)
+    row("--jobs 2 / --jobs 1, with the check: throughput", paired(runs, CHECKED, CHECKED_J2),
+        "(none)", None)
+    return rows
 
 
 def same_frames(a: Path, b: Path) -> str:
@@ -221,14 +272,21 @@ def same_frames(a: Path, b: Path) -> str:
     return f"{n} frames compared, worst frame's mean |Δ| = {worst:.3f} of 255"
 
 
+def identical_pngs(a: Path, b: Path) -> str:
+    pa = sorted(p.relative_to(a) for p in a.glob("*/*.png"))
+    same = sum((a / p).read_bytes() == (b / p).read_bytes() for p in pa
+               if (b / p).is_file())
+    return f"{same} of {len(pa)} PNGs byte-identical"
+
+
 # ---- cold start ----------------------------------------------------------------------------
 def cold_start(cs: Sequence[Contender], scene: Path, drawlist: Path, work: Path,
-               reps: int) -> str:
-    """Process start → first PNG on disk (its mtime) and → exit, one scene at 1920×1080."""
+               reps: int) -> tuple[str, dict[str, list[float]]]:
+    """Process start → first PNG on disk (its mtime) and → exit, one scene at 1920×1080;
+    returns the table and each contender's times to the first PNG, per round."""
     rows = []
     base = [run_child([sys.executable, "-c", "pass"]).wall_s for _ in range(reps)]
     rows.append(["python -c pass", "", f"{statistics.median(base) * 1e3:.0f}", ""])
-    meds: dict[str, float] = {}
     per: dict[str, list[tuple[float, float, float]]] = {c.name: [] for c in cs}
     for _ in range(reps):
         for c in cs:
@@ -242,16 +300,10 @@ def cold_start(cs: Sequence[Contender], scene: Path, drawlist: Path, work: Path,
             first = (png.stat().st_mtime_ns - run.spawn_ns) / 1e6
             per[c.name].append((first, run.wall_s * 1e3, run.peak_rss_mb))
     for c in cs:
-        first, wall, rss = (statistics.median(v) for v in zip(*per[c.name], strict=True))
-        meds[c.name] = first
-        rows.append([c.name, f"{first:.0f}", f"{wall:.0f}", f"{rss:.0f}"])
-    floor = min(v for k, v in meds.items() if k.startswith("floor"))
-    text = table(["process", "to first PNG ms", "to exit ms", "peak RSS MB"], rows)
-    for k, v in meds.items():
-        if not k.startswith("floor"):
-            text += f"\n- {k}: **{v / floor:.2f}×** the floor's cold start" + (
-                " (target ≤ 1.5)" if k.startswith("batchrender") else "")
-    return text
+        first, whole, rss = (statistics.median(v) for v in zip(*per[c.name], strict=True))
+        rows.append([c.name, f"{first:.0f}", f"{whole:.0f}", f"{rss:.0f}"])
+    return (table(["process", "to first PNG ms (median)", "to exit ms", "peak RSS MB"], rows),
+            {k: [f for f, _, _ in v] for k, v in per.items()})
 
 
 def wait_quiet(limit_s: float) -> None:
@@ -269,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a fast smoke run")
     ap.add_argument("--copies", type=int, help="sphere variants (default 8, quick 1)")
-    ap.add_argument("--reps", type=int, help="runs per contender (default 3, quick 1)")
+    ap.add_argument("--reps", type=int, help="runs per contender (default 5, quick 1)")
     ap.add_argument("--no-pyrender", action="store_true", help="skip pyrender")
     ap.add_argument("--long-frames", type=int, help="frames of the memory run (default 2000)")
     ap.add_argument("--keep", type=Path, help="keep the work folder here (else a temp dir)")
@@ -277,21 +329,23 @@ def main(argv: list[str] | None = None) -> int:
                     help="first wait up to S seconds for the machine to be idle")
     a = ap.parse_args(argv)
     copies = a.copies if a.copies is not None else (1 if a.quick else 8)
-    reps = a.reps or (1 if a.quick else 3)
+    reps = a.reps or (1 if a.quick else 5)
     long_frames = a.long_frames or (300 if a.quick else 2000)
     work = a.keep or Path(tempfile.mkdtemp(prefix="batchrender-bench-"))
     sizes = [size_str(s) for s in SIZES]
+    _common.BYTECODE_ENV.update(PYTHONDONTWRITEBYTECODE="",
+                                PYTHONPYCACHEPREFIX=str(work / "pycache"))
     t_start, busy0, own0 = time.perf_counter(), busy_cpu_s(), own_cpu_s()
 
     print(f"# batchrender throughput ({machine_line()})")
     rev = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
                          capture_output=True, text=True, check=False).stdout.strip()
-    print(f"# checkout {rev or '?'}; command: python bench/throughput.py"
-          + (" --quick" if a.quick else "") + f"; copies={copies}, reps={reps}")
+    command = " ".join(["python bench/throughput.py", *(argv if argv is not None
+                                                          else sys.argv[1:])])
+    print(f"# checkout {rev or '?'}; command: {command}; copies={copies}, reps={reps}")
     pyr = None if a.no_pyrender else ensure_pyrender_venv()
     if pyr:
         print(f"# pyrender venv: {pyr}")
-    flags = batchrender_flags()
 
     workloads = {}
     for msaa in (0, 4):
@@ -302,46 +356,76 @@ def main(argv: list[str] | None = None) -> int:
     n_frames = len(workloads[0]["scenes"]) * len(sizes)
     print(f"# workload: {len(workloads[0]['scenes'])} scenes ({copies} sphere variants) × "
           f"{len(sizes)} sizes = {n_frames} frames: {', '.join(sizes)}")
+    warm = run_child([sys.executable, "-m", "batchrender", "render", "-q", "--size", "64x48",
+                      "--out", str(work / "warm"), *map(str, workloads[0]["scenes"])],
+                     python_env(), ROOT)  # writes the bytecode caches before timing
+    if warm.returncode not in (0, 1):
+        raise RuntimeError(warm.stderr[-3000:])
 
     if a.wait_quiet:
         wait_quiet(a.wait_quiet)
+    summary: list[list[str]] = []
     for msaa in (0, 4):
         bg = Background()
-        cs = contenders(pyr is not None, flags, bool(msaa))
+        cs = contenders(pyr is not None, bool(msaa))
         res = run_all(cs, workloads[msaa], work / f"run_msaa{msaa}", reps, sizes)
         title = "MSAA off" if not msaa else "4× MSAA (render.msaa: 4; pyrender's own 4×)"
-        print(f"\n### Throughput, {title}, whole processes\n")
+        print(f"\n### Throughput, {title}, whole processes (the median of {reps} rounds)\n")
         print(throughput_table(res))
         print()
-        print("\n".join(ratios(res)))
+        rows = targets(res, bool(msaa))
+        print(table(["ratio (wall times paired per round)", "median (min–max)", "target", ""],
+                    rows))
+        summary += [[f"{r[0]} ({'4× MSAA' if msaa else 'MSAA off'})", *r[1:]]
+                    for r in rows if r[2] != "(none)"]
         if not msaa:
             print("- pyrender's stock rows render with 4× MSAA (it always does); the "
                   "'0 samples' row is the like-for-like one")
         outs = work / f"run_msaa{msaa}" / "out"
-        floor_out = outs / cs[0].name.replace(" ", "_")
-        br_out = outs / next(c.name for c in cs if c.kind == "batchrender").replace(" ", "_")
+        floor_out = outs / floor_name(res).replace(" ", "_")
+        br_out = outs / NO_CHECK.replace(" ", "_")
         print(f"- same frames: floor vs batchrender, {same_frames(floor_out, br_out)}")
-        print(bg.line())
+        j2_out = outs / NO_CHECK_J2.replace(" ", "_")
+        print(f"- --jobs 2 vs --jobs 1: {identical_pngs(br_out, j2_out)}")
+        print(f"- {bg.line()}")
 
-    cold = [c for c in contenders(pyr is not None, flags, True)
-            if c.name != "pyrender, batchrender's encoder"]
+    cold = [c for c in contenders(pyr is not None, True)
+            if c.name not in (PYR_ZLIB, NO_CHECK_J2, CHECKED_J2)]
     i = [f.name for f in workloads[0]["scenes"]].index(FOUR_SPHERES.name)
     print("\n### Cold start: one scene (four spheres), 1920×1080, process start → first PNG\n")
     bg = Background()
-    print(cold_start(cold, workloads[0]["scenes"][i], workloads[0]["drawlists"][i], work,
-                     2 if a.quick else 5))
-    print(bg.line())
+    text, firsts = cold_start(cold, workloads[0]["scenes"][i], workloads[0]["drawlists"][i],
+                              work, 2 if a.quick else 9)
+    print(text)
+    fl = min((k for k in firsts if k.startswith("floor")),
+             key=lambda k: statistics.median(firsts[k]))
+    cold_ratio = (0.0, 0.0, 0.0)
+    for k, v in firsts.items():
+        if not k.startswith("floor"):
+            r = [x / y for x, y in zip(v, firsts[fl], strict=True)]
+            ratio = statistics.median(r), min(r), max(r)
+            print(f"- {k} / {fl}, to the first PNG, paired per round: **{ratio[0]:.2f}×** "
+                  f"({ratio[1]:.2f}–{ratio[2]:.2f})")
+            if k == NO_CHECK:
+                cold_ratio = ratio
+    summary.append([f"cold start, {NO_CHECK} / {fl}",
+                    f"{cold_ratio[0]:.2f}× ({cold_ratio[1]:.2f}–{cold_ratio[2]:.2f})", "≤ 1.5",
+                    "met" if cold_ratio[0] <= 1.5 else "NOT met"])
+    print(f"- {bg.line()}")
 
-    print(f"\n### Memory over a long run (one in-process batch.Worker, {long_frames} frames)\n")
+    print(f"\n### Memory over a long run (one in-process worker, the check on, "
+          f"{long_frames} frames)\n")
     bg = Background()
-    distinct = write_workload(work / "scenes_distinct", 100 if not a.quick else 30, 0)
+    distinct = write_class_workload(work / "class", 100 if not a.quick else 30)
     rows, notes = [], []
+    marks: list[int] = []
     for label, files in ((f"the workload ({len(workloads[0]['scenes'])} scenes)",
                           workloads[0]["scenes"]),
-                         (f"{len(distinct)} distinct scenes", distinct)):
+                         (f"{len(distinct)} distinct scenes, each with its own shaders and "
+                          "mesh", distinct)):
         mem = run_child([sys.executable, str(BENCH / "_memory.py"), "--frames",
                          str(long_frames), "--out", str(work / "memory"), *map(str, files)],
-                        python_env(), ROOT)
+                        python_env(), BENCH)
         try:
             doc = mem.json()
         except RuntimeError as e:
@@ -351,26 +435,33 @@ def main(argv: list[str] | None = None) -> int:
         first, last = rss[min(rss)], rss[max(rss)]
         marks = list(rss)
         rows.append([label, *(f"{v:.0f}" for v in rss.values())])
+        flat = last <= 1.1 * first
         notes.append(f"- {label}: RSS after {max(rss)} frames / after {min(rss)}: "
-                     f"**{last / first:.3f}** ({'flat' if last <= 1.1 * first else 'NOT flat'}"
-                     f" within 10 %); {doc['failed']} failed frames, {doc['wall_s']:.1f} s")
+                     f"**{last / first:.3f}** ({'flat' if flat else 'NOT flat'} within 10 %); "
+                     f"{doc['failed']} failed frames, {doc['wall_s']:.1f} s; the context "
+                     f"holds at the end: {doc['gpu']}")
+        summary.append([f"memory, {label}: RSS after {max(rss)} / after {min(rss)} frames",
+                        f"{last / first:.3f}", "≤ 1.10", "met" if flat else "NOT met"])
     if rows:
         print(table(["RSS MB after … frames", *map(str, marks)], rows))
     print("\n" + "\n".join(notes))
-    print(bg.line())
+    print(f"- {bg.line()}")
 
-    print("\n### Levers for phase 2")
+    print("\n### Targets\n")
+    print(table(["target", "value", "wanted", ""], summary))
+
+    print("\n### Levers")
     bg = Background()
     lev = run_child([sys.executable, str(BENCH / "_levers.py"), "--out", str(work / "levers"),
                      *(["--quick"] if a.quick else []), *map(str, workloads[0]["scenes"])],
                     python_env(), ROOT)
     print(lev.stdout.strip() or lev.stderr[-3000:])
-    print(bg.line())
-    wall = time.perf_counter() - t_start
+    print(f"- {bg.line()}")
+    total = time.perf_counter() - t_start
     others = max(0.0, (busy_cpu_s() - busy0) - (own_cpu_s() - own0))
-    print(f"\n# total {wall:.0f} s; other processes on this machine used {others:.1f} CPU s "
-          f"meanwhile ({100 * others / wall:.0f} % of one core: the numbers above are "
-          f"{'clean' if others < 0.05 * wall else 'disturbed by that load'}); "
+    print(f"\n# total {total:.0f} s; other processes on this machine used {others:.1f} CPU s "
+          f"meanwhile ({100 * others / total:.0f} % of one core: the numbers above are "
+          f"{'clean' if others < 0.05 * total else 'disturbed by that load'}); "
           f"work folder {work}")
     if not a.keep:
         shutil.rmtree(work, ignore_errors=True)
