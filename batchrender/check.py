@@ -42,7 +42,11 @@ over the shipped scenes at their sizes 0.53; ``tests/test_check.py`` checks the 
 a property.
 
 Only objects wholly inside the frame (no pixel on the border) at *every* size of the scene
-are compared: a crop changes every measure of a cut body.
+are compared: a crop changes every measure of a cut body. The bounds also assume a body at
+least 2 px across at every size (equivalent-ellipse minor semi-axis ``≥ MIN_SEMI_MINOR_PX``):
+a sliver narrower than a pixel, nearly parallel to a pixel row or column, can fall between
+pixel centres for several rows in a row (a 0.8 px wide bar tilted 6° lost 2 px of its top
+edge at 64x48), so thinner bodies are excluded, and the report says at which size.
 
 Roundness: a sphere centred in view has a circular silhouette at every size: its
 equivalent-ellipse axes must agree within ``1.5/H`` plus the mesh's faceting
@@ -71,6 +75,10 @@ if TYPE_CHECKING:
 POSITION_PX = 1.5
 #: a centred sphere's analytic elongation must stay below this many pixels to count as round
 CENTRED_PX = 0.25
+#: bodies thinner than this (equivalent-ellipse minor semi-axis, pixels) at some size are
+#: not compared: the rasterisation bound needs every row and column across a body to hold a
+#: pixel centre (1 px across); twice that leaves room for the measured axis's own error
+MIN_SEMI_MINOR_PX = 1.0
 #: an orientation tolerance above this many degrees means "too round to have one"
 ANGLE_MEANINGLESS_DEG = 45.0
 #: meshes whose faces stray further than this (relative) from their sphere are not spheres
@@ -535,9 +543,13 @@ def evaluate(scene: str, by_size: Mapping[str, Sequence[Silhouette]]) -> SceneCh
         name = label[index]
         missing = [z for z in sizes if index not in at[z]]
         cut = [z for z in sizes if index in at[z] and not at[z][index].inside]
-        if missing or cut:
+        thin = [f"{z} ({2.0 * at[z][index].minor * heights[z]:.2g} px)" for z in sizes
+                if index in at[z] and at[z][index].minor * heights[z] < MIN_SEMI_MINOR_PX]
+        if missing or cut or thin:
             why = ([f"not visible at {', '.join(missing)}"] if missing else []) + (
-                [f"touches the frame's edge at {', '.join(cut)}"] if cut else [])
+                [f"touches the frame's edge at {', '.join(cut)}"] if cut else []) + (
+                [f"too thin to measure (under {2 * MIN_SEMI_MINOR_PX:g} px across) at "
+                 f"{', '.join(thin)}"] if thin else [])
             result.excluded[name] = "; ".join(why)
         elif len(sizes) >= 2:
             result.compared.append(name)

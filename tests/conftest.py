@@ -3,6 +3,10 @@
 GL tests skip (with the reason) when no EGL context can be made, except under ``CI=true``,
 where a context must exist and its absence fails the run. Every test that uses the context
 checks ``ctx.error`` before and after.
+
+Property tests (hypothesis) explore new examples on every local run; under ``CI=true`` they
+are derandomized, so a CI run is reproducible and a red build is the code's, not the dice's
+(a counterexample found locally is pinned with ``@example``).
 """
 
 from __future__ import annotations
@@ -15,6 +19,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import settings
+
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI", "").lower() == "true":
+    settings.load_profile("ci")
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "scenes"

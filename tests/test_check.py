@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import SCENES, minimal_scene
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from batchrender import api
@@ -318,11 +318,28 @@ def test_rasterisation_stays_within_tolerance(shape: Inside, size_a: tuple[int, 
 
 @settings(max_examples=30, deadline=None)
 @given(shapes_inside(0.008, 0.03, 0.05), st.sampled_from([(40, 400), (400, 40), (64, 48)]))
+@example(rectangle(0.0, 0.328125, 0.008, 0.02734375, 6.0), (64, 48))  # a sliver, found once
 def test_rasterisation_within_tolerance_at_extreme_sizes(shape: Inside,
                                                          size: tuple[int, int]) -> None:
-    # 40x400 spans x ∈ ±0.05; at 400x40 a body is 0.3 – 1.2 px across
+    # 40x400 spans x ∈ ±0.05; at 400x40 a body is 0.6 – 2.4 px across: compared when ≥ 2 px
     check = evaluate("s", by_size([shape], [(40, 400), size, (300, 300)], ["s"]))
     assert check.failures == [], [str(f) for f in check.failures]
+    why = check.excluded.get("s", "")
+    assert check.compared == ["s"] or why.startswith(("too thin", "not visible")), why
+
+
+def test_bodies_too_thin_for_the_bound_are_excluded_with_the_reason() -> None:
+    # 0.77 px wide at 64x48, tilted 6°: its top rows fall between pixel centres (y1 off by
+    # 2 px against 1.5 allowed), so it is not compared, and the report says why and where
+    sliver = rectangle(0.0, 0.328125, 0.008, 0.02734375, 6.0)
+    sizes = [(40, 400), (64, 48), (300, 300)]
+    check = evaluate("s", by_size([sliver], sizes, ["s"]))
+    assert check.failures == [] and check.compared == []
+    assert check.excluded["s"].startswith("too thin to measure (under 2 px across) at 64x48")
+    # the same bar twice as wide is compared, and agrees
+    bar = rectangle(0.0, 0.328125, 0.016, 0.02734375, 6.0)
+    check = evaluate("s", by_size([bar], sizes, ["s"]))
+    assert check.compared == ["s"] and check.failures == []
 
 
 @settings(max_examples=30, deadline=None)
