@@ -656,20 +656,25 @@ def _unknown(kind: str, name: str, known: dict[str, Any]) -> str:
     return f"unknown {kind} {name!r}{hint}; defined: {', '.join(sorted(known)) or 'none'}"
 
 
+def strict_json(text: str | bytes) -> tuple[Any, list[Issue]]:
+    """JSON as scenes and rubrics are read: a duplicate key raises ``ValueError`` (bad syntax
+    ``json.JSONDecodeError``); each ``NaN``, ``Infinity`` or overflowing number comes back as
+    an :class:`Issue` with its JSON path, which Python's json module would accept."""
+    data = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
+                      object_pairs_hook=_no_duplicates)
+    return data, _non_finite(data)
+
+
 def parse_scene(text: str | bytes, file: str = "<scene>") -> Scene:
     """Scene JSON text → :class:`Scene`. Refuses NaN, Infinity, overflowing numbers and
     duplicate keys, which Python's json module would otherwise accept."""
     try:
-        data = json.loads(
-            text, parse_constant=_reject_constant, parse_float=_finite_float,
-            object_pairs_hook=_no_duplicates,
-        )
+        data, bad = strict_json(text)
     except json.JSONDecodeError as e:
         raise SceneError(file, f"line {e.lineno}, column {e.colno}: invalid JSON: {e.msg}") \
             from None
     except (ValueError, RecursionError) as e:
         raise SceneError(file, f"invalid JSON: {e}") from None
-    bad = _non_finite(data)
     if bad:
         raise SceneError(file, bad)
     if not isinstance(data, dict):

@@ -403,6 +403,18 @@ def test_rubric_in_toml(tmp_path: Path) -> None:
     (tmp_path / "broken.json").write_text('{"rubric": 1, "rubric": 1}')
     with pytest.raises(RubricError, match="duplicate key"):
         load_rubric(tmp_path / "broken.json")
+    # non-finite numbers are refused with their JSON path, whichever format carries them
+    shipped = json.loads((ROOT / "rubrics" / "lecture6.json").read_text())
+    text = json.dumps(shipped).replace('"points": 2', '"points": NaN', 1)
+    (tmp_path / "nan.json").write_text(text)
+    with pytest.raises(RubricError, match=r"nan.json: items\[\d\]\.points: NaN is not valid"):
+        load_rubric(tmp_path / "nan.json")
+    (tmp_path / "big.json").write_text(text.replace("NaN", "1e400"))
+    with pytest.raises(RubricError, match=r"big.json: items\[\d\]\.points: number 1e400"):
+        load_rubric(tmp_path / "big.json")
+    (tmp_path / "inf.toml").write_text(toml.read_text().replace("points = 3", "points = inf"))
+    with pytest.raises(RubricError, match=r"inf.toml: items\[0\]\.points"):
+        load_rubric(tmp_path / "inf.toml")
 
 
 # ---- the image measures, on hand-made images ------------------------------------------------

@@ -31,6 +31,7 @@ from ..scene import (
     Scene,
     SizeText,
     parse_size,
+    strict_json,
     validate_scene,
 )
 
@@ -292,29 +293,18 @@ def load_rubric(path: Path) -> Rubric:
         raw = path.read_bytes()
     except OSError as e:
         raise RubricError(str(path), f"cannot read: {e.strerror or e}") from None
+    bad: list[Issue] = []
     try:
         if path.suffix.lower() == ".toml":
             data = tomllib.loads(raw.decode("utf-8"))
         else:
-            data = json.loads(raw, object_pairs_hook=_no_duplicates,
-                              parse_constant=_no_constant)
+            data, bad = strict_json(raw)  # NaN, Infinity and 1e400 with their JSON paths
     except (ValueError, UnicodeDecodeError) as e:
         raise RubricError(str(path), f"invalid {path.suffix.lstrip('.').upper() or 'JSON'}: {e}") \
             from None
+    if bad:
+        raise RubricError(str(path), bad)
     return validate_rubric(data, str(path))
-
-
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in pairs:
-        if k in out:
-            raise ValueError(f"duplicate key {k!r}")
-        out[k] = v
-    return out
-
-
-def _no_constant(name: str) -> float:
-    raise ValueError(f"{name} is not valid JSON (numbers must be finite)")
 
 
 @cache
