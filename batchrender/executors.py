@@ -139,7 +139,7 @@ class InProcess:
             self.worker.release(current)
 
     def gl_info(self) -> dict[str, object]:
-        return self.worker.gpu.info.as_dict()
+        return self.worker.gpu.describe()
 
     def describe(self) -> dict[str, object]:
         return {"executor": "local", "jobs": 1}
@@ -174,7 +174,7 @@ def _process_main(conn: Connection, config: WorkerConfig, lp_threads: str) -> No
     except Exception as e:  # pragma: no cover - a broken installation
         conn.send(("error", f"worker process failed to start: {type(e).__name__}: {e}"))
         return
-    conn.send(("ready", worker.gpu.info.as_dict()))
+    conn.send(("ready", worker.gpu.describe()))
     try:
         while (msg := conn.recv()) is not None:
             if msg[0] == "task":
@@ -266,7 +266,7 @@ class ProcessPool:
             elif gpu is None and saved is not None:
                 os.environ["LP_NUM_THREADS"] = saved
         self._slot = _Slot()
-        self._gl: dict[str, object] = self.local.gpu.info.as_dict()
+        self._gl: dict[str, object] = self.local.gpu.describe()
         self.restarts = 0
 
     @property
@@ -543,7 +543,7 @@ class _DaskWorkerState:
             while len(self.workers) >= self.BATCHES_KEPT:
                 self.workers.popitem(last=False)[1].close()  # shares the Gpu: kept
             worker = self.workers[key] = config.worker(self.gpu)
-        return worker.run(task), self.gpu.info.as_dict()
+        return worker.run(task), self.gpu.describe()
 
 
 _dask_state: _DaskWorkerState | None = None

@@ -254,6 +254,11 @@ class Gpu:
         self._renderers: weakref.WeakSet[Any] = weakref.WeakSet()
         self.compiled: list[str] = []  #: labels of programs compiled, in order (for the report)
 
+    def describe(self) -> dict[str, object]:
+        """The context for the report: renderer, version, limits, and the depth mode (the
+        same scene's frames can differ between the two modes where surfaces nearly touch)."""
+        return {**self.info.as_dict(), "depth": self.depth_format}
+
     # ---- programs ---------------------------------------------------------------------------
     def program(self, spec: ProgramSpec, fragment_override: str | None = None) -> Program:
         """The linked program for ``spec`` (compiled once; a failure is cached and re-raised).

@@ -51,6 +51,9 @@ def test_broken_scenes_do_not_stop_the_batch(batch_dir: Path, tmp_path: Path,
     assert by["good_a"]["status"] == by["good_b"]["status"] == "ok"
     assert by["good_b"]["frames"][1]["size"] == "48x24"
     assert by["good_b"]["frames"][0]["gl_renderer"]
+    # the context and its depth mode, which decides how surfaces that nearly touch resolve
+    assert report["gl"]["depth"] == gpu.depth_format
+    assert report["gl"]["depth"] in ("float32, reversed Z", "24-bit fixed point, standard")
     expected_errors = {
         "bad_json": "invalid JSON",
         "bad_schema": "objects[0].transform[0].scale: must be non-zero",
