@@ -25,6 +25,7 @@ from pydantic import (
     Field,
     Tag,
     ValidationError,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
@@ -54,25 +55,56 @@ Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")]
 
 
 class Model(BaseModel):
-    """Base: unknown keys are refused with a suggestion, models are immutable."""
+    """Base: unknown keys are refused with a suggestion, models are immutable.
+
+    An unknown key is pydantic's own ``extra_forbidden`` error, so it is reported together
+    with every other problem of the document; :func:`unknown_key` words it. For that, each
+    JSON object notes, in the validation context, which keys it could have had."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=False)
 
     @model_validator(mode="before")
     @classmethod
-    def _unknown_keys(cls, data: Any) -> Any:
-        if isinstance(data, dict):
-            known = {f.alias or n for n, f in cls.model_fields.items()}
-            for key in data:
-                if key not in known:
-                    close = difflib.get_close_matches(str(key), sorted(known), n=1)
-                    hint = f" (did you mean {close[0]!r}?)" if close else ""
-                    raise PydanticCustomError(
-                        "unknown_key",
-                        "unknown key {key}{hint}; expected keys: {expected}",
-                        {"key": repr(key), "hint": hint, "expected": ", ".join(sorted(known))},
-                    )
+    def _note_keys(cls, data: Any, info: ValidationInfo) -> Any:
+        if isinstance(data, dict) and isinstance(info.context, dict):
+            info.context.setdefault(KNOWN_KEYS, {})[id(data)] = sorted(
+                f.alias or n for n, f in cls.model_fields.items())
         return data
+
+
+#: the validation context's entry: id(JSON object) → the keys its model accepts
+KNOWN_KEYS = "known_keys"
+
+
+def unknown_key(loc: tuple[int | str, ...], data: Any,
+                context: dict[str, Any]) -> tuple[Issue, str | None]:
+    """The issue for an ``extra_forbidden`` error at ``loc`` (cleaned to JSON keys and
+    indices): on the object that holds the key, with the closest known key and the list;
+    and the JSON path of that closest key, whose "missing" the typo already explains."""
+    *parent, key = loc
+    node = data
+    for part in parent:
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            node = None
+            break
+    at = json_path(tuple(parent))
+    known: list[str] | None = context.get(KNOWN_KEYS, {}).get(id(node))
+    if known is None:
+        return Issue(at, f"unknown key {str(key)!r}"), None
+    close = difflib.get_close_matches(str(key), known, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    meant = json_path((*parent, close[0])) if close else None
+    return Issue(at, f"unknown key {str(key)!r}{hint}; expected keys: {', '.join(known)}"), meant
+
+
+def explained(issues: list[Issue], meant: set[str | None]) -> list[Issue]:
+    """``issues`` without the "missing" of a key that an unknown key's typo stands for."""
+    return [i for i in issues if not (i.path in meant and i.message == MISSING)]
+
+
+MISSING = "missing (required)"
 
 
 def _length(v: Sequence[float]) -> float:
@@ -479,7 +511,7 @@ def _describe(err: Any) -> str:
     t, ctx, inp = err["type"], err.get("ctx") or {}, err.get("input")
     got = f", got {json.dumps(inp)[:60]}" if _jsonable(inp) else ""
     if t == "missing":
-        return "missing (required)"
+        return MISSING
     if t in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         op = {"greater_than": ">", "greater_than_equal": "≥", "less_than": "<",
               "less_than_equal": "≤"}[t]
@@ -508,7 +540,7 @@ def _describe(err: Any) -> str:
     return f"{err['msg']}{got}"
 
 
-_OWN_ERRORS = {"unknown_key", "step", "mesh", "shader", "scale", "camera", "node", "size", "path",
+_OWN_ERRORS = {"step", "mesh", "shader", "scale", "camera", "node", "size", "path",
                "axis", "matrix", "attenuation"}
 
 
@@ -567,10 +599,12 @@ def validate_scene(data: Any, file: str = "<scene>") -> Scene:
     too_deep = _too_deep(data)
     if too_deep:  # before pydantic, whose recursion limit would give a worse message
         raise SceneError(file, [Issue(too_deep, f"objects nest at most {MAX_DEPTH} deep")])
+    context: dict[str, Any] = {}
     try:
-        scene = Scene.model_validate(data)
+        scene = Scene.model_validate(data, context=context)
     except ValidationError as e:
         issues = []
+        meant: set[str | None] = set()
         errors = e.errors(include_url=False)
         locs = [tuple(err["loc"]) for err in errors]
         for err in errors:
@@ -578,8 +612,13 @@ def validate_scene(data: Any, file: str = "<scene>") -> Scene:
             if err["type"] == "too_short" and any(o[: len(raw)] == raw and o != raw for o in locs):
                 continue  # a tuple whose items failed also counts as too short: say it once
             loc = _clean_loc(raw, data)
+            if err["type"] == "extra_forbidden":
+                issue, m = unknown_key(loc, data, context)
+                issues.append(issue)
+                meant.add(m)
+                continue
             issues.append(_short_array(loc, data) or Issue(json_path(loc), _describe(err)))
-        raise SceneError(file, _dedupe(issues)) from None
+        raise SceneError(file, explained(_dedupe(issues), meant)) from None
     issues = list(_cross_references(scene))
     if issues:
         raise SceneError(file, issues)

@@ -361,6 +361,32 @@ def test_every_problem_is_listed() -> None:
     assert str(e.value).splitlines() == [f"x.json: {i}" for i in e.value.issues]
 
 
+def test_an_unknown_key_does_not_hide_the_other_problems() -> None:
+    # a typo in one key used to stop that object's validation: the wrong shader went unsaid
+    d = minimal_scene()
+    m = next(iter(d["materials"].values()))
+    m["shader"], m["shinyness"] = "phongg", 3
+    d["camera"]["fov_y"] = 0
+    mat = next(iter(d["materials"]))
+    with pytest.raises(SceneError) as e:
+        validate_scene(d, "x.json")
+    assert [str(i) for i in e.value.issues] == [
+        "camera.fov_y: must be > 0.0, got 0",
+        f"materials.{mat}.shader: expected 'constant', 'lambert', 'phong' or 'blinn', "
+        'got "phongg"',
+        f"materials.{mat}: unknown key 'shinyness' (did you mean 'shininess'?); expected "
+        "keys: ambient, color, diffuse, shader, shading, shininess, specular",
+    ]
+    # a typo of a required key is one problem, not two ("angel" unknown, "angle" missing)
+    d = minimal_scene()
+    d["objects"][0]["transform"] = [{"rotate": {"angel": 30, "axis": [0, 1, 0]}}]
+    with pytest.raises(SceneError) as e:
+        validate_scene(d, "x.json")
+    assert [str(i) for i in e.value.issues] == [
+        "objects[0].transform[0].rotate: unknown key 'angel' (did you mean 'angle'?); "
+        "expected keys: angle, axis"]
+
+
 def _chain_text(levels: int) -> str:
     """A scene whose one object is a chain ``levels`` deep, as text (json.dumps would recurse)."""
     chain = "".join(f'{{"name": "n{i}", "children": [' for i in range(levels - 1))

@@ -23,6 +23,7 @@ from pydantic import Discriminator, Field, Tag, ValidationError
 from ..errors import Issue, SceneError, json_path
 from ..gpu import DEFAULT_ALIASES
 from ..scene import (
+    MISSING,
     BuiltinMesh,
     CustomShader,
     Model,
@@ -30,8 +31,10 @@ from ..scene import (
     RelPath,
     Scene,
     SizeText,
+    explained,
     parse_size,
     strict_json,
+    unknown_key,
     validate_scene,
 )
 
@@ -236,7 +239,7 @@ class Rubric(Model):
 def _describe(err: Any) -> str:
     t, ctx = err["type"], err.get("ctx") or {}
     if t == "missing":
-        return "missing (required)"
+        return MISSING
     if t == "literal_error":
         return f"expected {ctx.get('expected', '')}, got {json.dumps(err.get('input'))[:60]}"
     return str(err["msg"])
@@ -251,11 +254,21 @@ def validate_rubric(data: Any, file: str = "<rubric>") -> Rubric:
     """Parsed JSON/TOML → :class:`Rubric`, or :class:`RubricError` listing every problem."""
     if not isinstance(data, dict):
         raise RubricError(file, "expected an object (a table) at the top level")
+    context: dict[str, Any] = {}
     try:
-        rubric = Rubric.model_validate(data)
+        rubric = Rubric.model_validate(data, context=context)
     except ValidationError as e:
-        raise RubricError(file, [Issue(json_path(_clean(tuple(err["loc"]))), _describe(err))
-                                 for err in e.errors(include_url=False)]) from None
+        found: list[Issue] = []
+        meant: set[str | None] = set()
+        for err in e.errors(include_url=False):
+            loc = _clean(tuple(err["loc"]))
+            if err["type"] == "extra_forbidden":
+                issue, m = unknown_key(loc, data, context)
+                found.append(issue)
+                meant.add(m)
+            else:
+                found.append(Issue(json_path(loc), _describe(err)))
+        raise RubricError(file, explained(found, meant)) from None
     issues: list[Issue] = []
     seen: set[str] = set()
     for k, item in enumerate(rubric.items):  # what one model alone cannot see: references
