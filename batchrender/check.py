@@ -704,7 +704,7 @@ def table(scenes: Sequence[SceneRecord]) -> str:
     """Scenes × sizes: ✓, or ✗ with the (first) failing measure."""
     checks = checks_of(scenes)
     sizes = sorted({f.size for rec in scenes for f in rec.frames}, key=size_key)
-    rows = [["scene", *sizes]]
+    rows = [["scene", *(sizes or ["frames"])]]  # no frame at all: every scene failed to load
     for rec in scenes:
         if rec.status == "failed" and not rec.frames:
             rows.append([rec.scene, *(["✗ load"] * max(len(sizes), 1))])
@@ -719,8 +719,10 @@ LEGEND = ("✓ rendered, checks passed · ✗ failed: the measure furthest out o
           "(+ how many more) · – not rendered at this size")
 
 
-def summary_lines(scenes: Sequence[SceneRecord], *, limit: int = 20) -> list[str]:
-    """The failures, one line each (at most ``limit``), then the scenes × sizes table."""
+def summary_lines(scenes: Sequence[SceneRecord], *, limit: int = 20,
+                  checked: bool = True) -> list[str]:
+    """The failures, one line each (at most ``limit``), then the scenes × sizes table.
+    ``checked``: False when the run had ``--no-check``."""
     checks = checks_of(scenes)
     fails = [f for c in checks.values() for f in c.failures]
     lines = [f"✗ {f}" for f in fails[:limit]]
@@ -736,6 +738,8 @@ def summary_lines(scenes: Sequence[SceneRecord], *, limit: int = 20) -> list[str
                else "")
             + (f"; no object inside the frame at every size of {', '.join(alone)}"
                if alone else ""))
+    elif checked:
+        lines.append("checks: nothing to check (no scene rendered)")
     else:
         lines.append("checks: off (--no-check)")
     return [*lines, LEGEND, table(scenes)]

@@ -226,5 +226,5 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
     for rec in result.scenes:
         if rec.status != "ok" and rec.error:
             print(f"failed: {rec.error}")
-    print("\n".join(summary_lines(result.scenes)))
+    print("\n".join(summary_lines(result.scenes, checked=not args.no_check)))
     return EXIT_OK if result.ok else EXIT_FAILED

@@ -73,6 +73,23 @@ def test_broken_scenes_do_not_stop_the_batch(batch_dir: Path, tmp_path: Path,
 
 
 @pytest.mark.gl
+def test_a_batch_where_nothing_loads_still_reports(batch_dir: Path, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str],
+                                                   gpu: Any) -> None:
+    # no frame at all: the table has no size column to put "✗ load" under (it crashed)
+    files = [str(batch_dir / "bad_json.json"), str(batch_dir / "bad_mesh.json")]
+    assert cli.main(["--out", str(tmp_path / "out"), *files]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert "checks: nothing to check (no scene rendered)" in lines
+    assert lines[-2].split() == ["bad_json", "✗", "load"]
+    assert lines[-1].split() == ["bad_mesh", "✗", "load"]
+    assert lines[-4].split() == ["scene", "frames"]
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["summary"]["scenes_failed"] == 2
+    assert (tmp_path / "out" / "index.html").is_file()
+
+
+@pytest.mark.gl
 def test_all_good_exits_0_and_size_overrides(tmp_path: Path, gpu: Any) -> None:
     scene = write(tmp_path / "s.json", minimal_scene())
     out = tmp_path / "out"
