@@ -201,7 +201,10 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
         return EXIT_USAGE
     missing = [str(f) for f in args.scenes if not f.is_file()]
     if missing and len(missing) == len(args.scenes):
-        print(f"batchrender: no such scene file: {', '.join(missing)}", file=sys.stderr)
+        folders = [f for f in args.scenes if f.is_dir()]
+        hint = (f" ({folders[0]} is a folder: name its scenes, e.g. {folders[0] / '*.json'})"
+                if folders else "")
+        print(f"batchrender: no such scene file: {', '.join(missing)}{hint}", file=sys.stderr)
         return EXIT_USAGE
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
     try:

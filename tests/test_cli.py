@@ -113,6 +113,9 @@ def test_usage_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert cli.main(["--size", "12", str(tmp_path / "x.json")]) == 2
     assert "--size" in capsys.readouterr().err
     assert cli.main([str(tmp_path / "nope.json")]) == 2
+    assert "no such scene file" in capsys.readouterr().err
+    assert cli.main([str(tmp_path)]) == 2  # a folder: say how to name its scenes
+    assert f"is a folder: name its scenes, e.g. {tmp_path / '*.json'}" in capsys.readouterr().err
     assert cli.main(["render", "--bogus", "x.json"]) == 2
 
 
