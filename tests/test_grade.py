@@ -133,6 +133,11 @@ def test_evidence_numbers_and_images(graded: dict[str, Any]) -> None:
     assert diffuse["evidence"]["failing_fraction"] > 0.2
     assert diffuse["evidence"]["where"]["pixels"] == diffuse["evidence"]["failing_pixels"]
     assert "the specular term differs" in mn["phong_specular"]["findings"][0]["message"]
+    # … and why: with the probe's scale made uniform the same shader agrees
+    for item in ("phong_diffuse", "phong_specular"):
+        f = mn[item]["findings"][0]
+        assert f["evidence"]["agrees_with_uniform_scale"] is True
+        assert "use the normal matrix, transpose(inverse(mat3(modelMatrix)))" in f["message"]
     strip = out / "model_normals" / mn["phong_diffuse"]["images"]["side_by_side"]
     from PIL import Image
 
@@ -248,9 +253,14 @@ def test_links_out_and_missing_inputs(tmp_path: Path, _gpu_session: Any) -> None
             "materialShininess)", "40.0)").replace("uniform float materialShininess;\n", "")
         (d / "phong.frag").write_text(text)
 
+    def blinn_in_phong(d: Path) -> None:  # Blinn's half vector in the Phong shader
+        text = (d / "phong.frag").read_text().replace("dot(R, V)", "dot(N, normalize(L + V))")
+        (d / "phong.frag").write_text(text)
+
     _variant(subs, "link_shader", link_shader)
     _variant(subs, "include_out", include_out)
     _variant(subs, "hard_coded", hard_coded)
+    _variant(subs, "blinn_in_phong", blinn_in_phong)
     (subs / "linked_folder").symlink_to(tmp_path / "class" / "hard_coded")
     out = tmp_path / "out"
     rubric = with_limits(load_rubric(default_rubric_path()), seconds=30)
@@ -278,6 +288,13 @@ def test_links_out_and_missing_inputs(tmp_path: Path, _gpu_session: Any) -> None
     assert by["phong_specular"]["measures"]["failing_pixels"] == 0  # h = 40 happens to match
     assert all(by[i]["status"] == "pass" for i in ("phong_ambient", "phong_diffuse",
                                                    "models", "no_deform"))
+
+    # a wrong specular that is not about the normals gets no hint about the normal matrix
+    by = {i["id"]: i for i in _report(out, "blinn_in_phong")["items"]}
+    (f,) = by["phong_specular"]["findings"]
+    assert f["code"] == "mismatch" and f["evidence"]["agrees_with_uniform_scale"] is False
+    assert "normal matrix" not in f["message"]
+    assert by["phong_diffuse"]["status"] == by["phong_ambient"]["status"] == "pass"
 
 
 @pytest.mark.gl
@@ -452,6 +469,23 @@ def test_geometry_is_judged_on_the_silhouettes() -> None:
     assert c.coverage_diff == 40 and c.coverage_fraction == pytest.approx(40 / 420)
     assert not c.geometry_ok and c.shading_ok
     assert compare(_shot(rgb, b), _shot(rgb, a), Tolerance(coverage=0.1)).geometry_ok
+
+
+def test_uniform_scales_keep_the_volume_and_the_rest() -> None:
+    from batchrender.grade.probes import uniform_scales
+
+    data = {"objects": [
+        {"transform": [{"translate": [1, 2, 3]}, {"scale": [1, 0.6, 1]}],
+         "children": [{"transform": [{"scale": [-2, 4, 1]}, {"scale": 3}]}]},
+        {"transform": [{"scale": [2, 2, 2]}]}]}
+    u = uniform_scales(data)
+    assert u is not None and data["objects"][0]["transform"][1]["scale"] == [1, 0.6, 1]
+    assert u["objects"][0]["transform"][0] == {"translate": [1, 2, 3]}
+    assert u["objects"][0]["transform"][1]["scale"] == pytest.approx(0.6 ** (1 / 3))
+    assert u["objects"][0]["children"][0]["transform"] == [{"scale": pytest.approx(-2.0)},
+                                                          {"scale": 3}]  # mirrored stays so
+    assert u["objects"][1] == data["objects"][1]  # already uniform
+    assert uniform_scales({"objects": [{"transform": [{"scale": 2}]}]}) is None
 
 
 def test_erode_and_region() -> None:

@@ -106,12 +106,15 @@ class Context:
             message = message.replace(prefix + "/", "").replace(prefix, ".")
         return message
 
-    def reference(self, probe: str, shader: str, variant: MaterialVariant, size: str
-                  ) -> probes.Shot:
-        key = json.dumps([probe, shader, variant.overrides(), size], sort_keys=True)
+    def reference(self, probe: str, shader: str, variant: MaterialVariant, size: str,
+                  uniform: bool = False) -> probes.Shot:
+        """The reference shader's render of a probe (``uniform``: its
+        :func:`~batchrender.grade.probes.uniform_scales` variant), rendered once."""
+        key = json.dumps([probe, shader, variant.overrides(), size, uniform], sort_keys=True)
         hit = self._references.get(key)
         if hit is None:
             data = probes.probe_dict(self.rubric, probe, shader, variant)
+            data = (probes.uniform_scales(data) or data) if uniform else data
             hit = self._references[key] = probes.render_probe(self.gpu, self.meshes, data,
                                                               self.root, size)
         return hit
@@ -365,6 +368,11 @@ def grade_match(ctx: Context, sub: Submission, item: MatchItem) -> ItemResult:
             {"pixels": c.coverage_diff, "fraction": c.coverage_fraction,
              "tolerance": tol.coverage, "where": probes.region(c.only_one)}, labels))
     if not c.shading_ok:
+        uniform = _agrees_with_uniform_scale(ctx, sub, item, data) if c.geometry_ok else None
+        why = ("; it agrees once the probe's non-uniform scale is made uniform, so the "
+               "normals go through mat3(modelMatrix), which skews them under a non-uniform "
+               "scale: use the normal matrix, transpose(inverse(mat3(modelMatrix)))"
+               if uniform else "")
         r.findings.append(Finding(
             "mismatch", item.id,
             f"{term} differs from the reference ({body.fragment}, probe '{item.probe}'): "
@@ -372,13 +380,26 @@ def grade_match(ctx: Context, sub: Submission, item: MatchItem) -> ItemResult:
             "differ by more "
             f"than {tol.pixel} levels (budget {tol.budget:.2%}; red in the difference), "
             f"FLIP mean {c.flip_mean:.4f} (tolerance {tol.flip_mean:g}), largest "
-            f"difference {c.max_difference} levels",
+            f"difference {c.max_difference} levels{why}",
             {"failing_pixels": c.failing, "failing_fraction": c.failing_fraction,
              "budget": tol.budget, "flip_mean": c.flip_mean, "flip_tolerance": tol.flip_mean,
-             "max_difference": c.max_difference, "where": probes.region(c.fail_mask)},
+             "max_difference": c.max_difference, "where": probes.region(c.fail_mask),
+             "agrees_with_uniform_scale": uniform},
             labels))
     _verdict(r, c.ok and not missing)
     return r
+
+
+def _agrees_with_uniform_scale(ctx: Context, sub: Submission, item: MatchItem,
+                               data: dict[str, Any]) -> bool | None:
+    """Whether the student's shader passes the probe with its scales made uniform (None:
+    the probe has no non-uniform scale, so there is nothing to tell apart)."""
+    uniform = probes.uniform_scales(data)
+    if uniform is None:
+        return None
+    student = probes.render_probe(ctx.gpu, ctx.meshes, uniform, sub.base, item.size)
+    ref = ctx.reference(item.probe, item.reference, item.material, item.size, uniform=True)
+    return probes.compare(student, ref, item.tolerance).ok
 
 
 def _verdict(r: ItemResult, ok: bool) -> None:

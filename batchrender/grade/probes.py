@@ -52,6 +52,32 @@ def probe_dict(rubric: Rubric, probe: str, shader: str | dict[str, str],
     return data
 
 
+def uniform_scales(data: dict[str, Any]) -> dict[str, Any] | None:
+    """The probe scene with every non-uniform ``scale`` step made uniform (the cube root of
+    its product, so the volume stays), or None when it has none.
+
+    Under a uniform scale s, ``mat3(model)`` is s times a rotation and the normal matrix
+    ``transpose(inverse(mat3(model)))`` is 1/s times the same rotation: once normalised,
+    the normals agree. So a shader that fails a probe but passes this variant of it
+    transforms its normals with the model matrix instead of the normal matrix."""
+    out = copy.deepcopy(data)
+    changed = False
+
+    def walk(nodes: list[Any]) -> None:
+        nonlocal changed
+        for node in nodes:
+            for step in node.get("transform", []):
+                s = step.get("scale")
+                if isinstance(s, list) and len(set(s)) > 1:
+                    prod = float(np.prod(s))
+                    step["scale"] = float(np.copysign(abs(prod) ** (1.0 / 3.0), prod))
+                    changed = True
+            walk(node.get("children", []))
+
+    walk(out.get("objects", []))
+    return out if changed else None
+
+
 def render_probe(gpu: Gpu, meshes: MeshLibrary, data: dict[str, Any], base_dir: Path,
                  size: str) -> Shot:
     """Render a probe scene dict whose relative shader paths are inside ``base_dir``."""
