@@ -1,6 +1,6 @@
 """Other processes' CPU while a benchmark runs (the machine's cores are shared): waiting
 for a quiet machine, and timing rounds that keep only those run while it was quiet. Used
-by bench/accuracy.py and bench/effects.py."""
+by every benchmark."""
 
 from __future__ import annotations
 
@@ -36,10 +36,10 @@ class Background:
         others = max(0.0, (busy_cpu_s() - self.busy) - (own_cpu_s() - self.own))
         return 100.0 * others / wall if wall > 0 else 0.0
 
-    def line(self) -> str:
+    def line(self, during: str = "while timing") -> str:
         pct = self.percent()
         state = "quiet" if pct < 10 else "DISTURBED: other processes competed for the cores"
-        return f"background load while timing: {pct:.0f} % of one core ({state})"
+        return f"background load {during}: {pct:.0f} % of one core ({state})"
 
 
 def wait_quiet(limit_s: float) -> str:

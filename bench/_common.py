@@ -235,32 +235,3 @@ def machine_line() -> str:
             break
     return (f"{platform.python_implementation()} {platform.python_version()}, {os.cpu_count()} "
             f"cores ({cpu}), {sys.platform}")
-
-
-def busy_cpu_s() -> float:
-    """CPU seconds all processes on this machine have used since boot (/proc/stat)."""
-    fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
-    user, nice, system, _idle, _iowait, irq, softirq, steal = map(int, fields[:8])
-    return (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
-
-
-class Background:
-    """CPU that other processes on this machine use while a section runs (2 cores shared)."""
-
-    def __init__(self) -> None:
-        self.t, self.busy, self.own = time.perf_counter(), busy_cpu_s(), own_cpu_s()
-
-    def line(self) -> str:
-        wall = time.perf_counter() - self.t
-        others = max(0.0, (busy_cpu_s() - self.busy) - (own_cpu_s() - self.own))
-        pct = 100 * others / wall
-        return (f"- background load during this section: {pct:.0f} % of one core "
-                f"({'quiet' if pct < 10 else 'DISTURBED: other processes competed for the cores'})")
-
-
-def own_cpu_s() -> float:
-    """CPU seconds of this process and every child it waited for."""
-    import resource
-
-    return sum(ru.ru_utime + ru.ru_stime for ru in (resource.getrusage(resource.RUSAGE_SELF),
-                                                   resource.getrusage(resource.RUSAGE_CHILDREN)))

@@ -35,11 +35,11 @@ from numpy.typing import NDArray
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from _background import Background
 from _common import (
     FOUR_SPHERES,
     SCENES,
     SIZES,
-    Background,
     machine_line,
     median_ms,
     table,
@@ -405,7 +405,7 @@ def main(argv: list[str] | None = None) -> int:
                  "2 threads", "overlap", "version"], rows))
     print()
     print(workload_table(1 if args.quick else 3))
-    print(bg.line())
+    print(f"- {bg.line('during this section')}")
     return 0
 
 

@@ -52,16 +52,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import _common
+from _background import Background, busy_cpu_s, own_cpu_s, wait_quiet
 from _common import (
     FOUR_SPHERES,
     ROOT,
     SIZES,
-    Background,
     ChildRun,
-    busy_cpu_s,
     export_drawlist,
     machine_line,
-    own_cpu_s,
     python_env,
     run_child,
     size_str,
@@ -306,17 +304,6 @@ def cold_start(cs: Sequence[Contender], scene: Path, drawlist: Path, work: Path,
             {k: [f for f, _, _ in v] for k, v in per.items()})
 
 
-def wait_quiet(limit_s: float) -> None:
-    """Wait (up to ``limit_s``) until other processes use < 10 % of a core for 5 s."""
-    deadline = time.perf_counter() + limit_s
-    while time.perf_counter() < deadline:
-        b = Background()
-        time.sleep(5)
-        if "quiet" in b.line():
-            return
-    print(f"# still busy after waiting {limit_s:.0f} s; measuring anyway")
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a fast smoke run")
@@ -362,8 +349,8 @@ def main(argv: list[str] | None = None) -> int:
     if warm.returncode not in (0, 1):
         raise RuntimeError(warm.stderr[-3000:])
 
-    if a.wait_quiet:
-        wait_quiet(a.wait_quiet)
+    if a.wait_quiet and (state := wait_quiet(a.wait_quiet)) != "quiet":
+        print(f"# {state}")
     summary: list[list[str]] = []
     for msaa in (0, 4):
         bg = Background()
@@ -387,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"- same frames: floor vs batchrender, {same_frames(floor_out, br_out)}")
         j2_out = outs / NO_CHECK_J2.replace(" ", "_")
         print(f"- --jobs 2 vs --jobs 1: {identical_pngs(br_out, j2_out)}")
-        print(f"- {bg.line()}")
+        print(f"- {bg.line('during this section')}")
 
     cold = [c for c in contenders(pyr is not None, True)
             if c.name not in (PYR_ZLIB, NO_CHECK_J2, CHECKED_J2)]
@@ -411,7 +398,7 @@ def main(argv: list[str] | None = None) -> int:
     summary.append([f"cold start, {NO_CHECK} / {fl}",
                     f"{cold_ratio[0]:.2f}× ({cold_ratio[1]:.2f}–{cold_ratio[2]:.2f})", "≤ 1.5",
                     "met" if cold_ratio[0] <= 1.5 else "NOT met"])
-    print(f"- {bg.line()}")
+    print(f"- {bg.line('during this section')}")
 
     print(f"\n### Memory over a long run (one in-process worker, the check on, "
           f"{long_frames} frames)\n")
@@ -445,7 +432,7 @@ def main(argv: list[str] | None = None) -> int:
     if rows:
         print(table(["RSS MB after … frames", *map(str, marks)], rows))
     print("\n" + "\n".join(notes))
-    print(f"- {bg.line()}")
+    print(f"- {bg.line('during this section')}")
 
     print("\n### Targets\n")
     print(table(["target", "value", "wanted", ""], summary))
@@ -456,7 +443,7 @@ def main(argv: list[str] | None = None) -> int:
                      *(["--quick"] if a.quick else []), *map(str, workloads[0]["scenes"])],
                     python_env(), ROOT)
     print(lev.stdout.strip() or lev.stderr[-3000:])
-    print(f"- {bg.line()}")
+    print(f"- {bg.line('during this section')}")
     total = time.perf_counter() - t_start
     others = max(0.0, (busy_cpu_s() - busy0) - (own_cpu_s() - own0))
     print(f"\n# total {total:.0f} s; other processes on this machine used {others:.1f} CPU s "
