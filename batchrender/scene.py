@@ -13,6 +13,7 @@ import json
 import math
 import re
 from collections.abc import Iterator, Sequence
+from functools import cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -67,9 +68,14 @@ class Model(BaseModel):
     @classmethod
     def _note_keys(cls, data: Any, info: ValidationInfo) -> Any:
         if isinstance(data, dict) and isinstance(info.context, dict):
-            info.context.setdefault(KNOWN_KEYS, {})[id(data)] = sorted(
-                f.alias or n for n, f in cls.model_fields.items())
+            info.context.setdefault(KNOWN_KEYS, {})[id(data)] = _keys_of(cls)
         return data
+
+
+@cache
+def _keys_of(model: type[BaseModel]) -> tuple[str, ...]:
+    """The JSON keys ``model`` accepts, sorted (worked out once per model class)."""
+    return tuple(sorted(f.alias or n for n, f in model.model_fields.items()))
 
 
 #: the validation context's entry: id(JSON object) → the keys its model accepts
@@ -90,7 +96,7 @@ def unknown_key(loc: tuple[int | str, ...], data: Any,
             node = None
             break
     at = json_path(tuple(parent))
-    known: list[str] | None = context.get(KNOWN_KEYS, {}).get(id(node))
+    known: tuple[str, ...] | None = context.get(KNOWN_KEYS, {}).get(id(node))
     if known is None:
         return Issue(at, f"unknown key {str(key)!r}"), None
     close = difflib.get_close_matches(str(key), known, n=1)
