@@ -112,8 +112,8 @@ def _encode_zlib_ng(img: NDArray[np.uint8], level: int) -> bytes:
 
     h, w, c = img.shape
     # the zlib stream's input: per row, the filter-type byte (0 = none), then the pixels;
-    # fed in bands of rows through one small reused buffer (cache-sized: ≈ 15 % faster than
-    # one frame-sized buffer, and no frame-sized allocation per PNG)
+    # fed in bands of rows through one small reused buffer (cache-sized: 2.5 ms against
+    # 3.1 ms with one frame-sized buffer at 1080p, bench/encoders.py; no allocation per PNG)
     band = max(1, min(h, _BAND_BYTES // (1 + w * c)))
     rows = np.empty((band, 1 + w * c), dtype=np.uint8)
     rows[:, 0] = 0

@@ -203,6 +203,9 @@ CANDIDATES = [
     Candidate("cv2.imencode level 1 (+BGR)", "opencv-python-headless", _cv2(1)),
     *(Candidate(f"batchrender zlib-ng level {lv}", "zlib-ng", _batchrender(lv), slow=lv >= 7)
       for lv in (0, 1, 2, 3, 4, 6, 9)),
+    # batchrender's writer without its bands: the rows in one frame-sized buffer
+    Candidate("zlib-ng level 2, filter none, one frame-sized buffer", "zlib-ng",
+              _zlib_ng("none", 2)),
     Candidate("zlib-ng level 2, filter sub", "zlib-ng", _zlib_ng("sub", 2)),
     Candidate("zlib-ng level 2, filter up", "zlib-ng", _zlib_ng("up", 2)),
     Candidate("stdlib zlib level 1, filter none", "python", lambda: _stdlib_zlib()),
