@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .gpu import Gpu
+from .gl.resources import Gpu
 from .meshes import MeshLibrary
 from .render import Frame, SceneRenderer
 from .resolve import ResolvedScene, resolve

@@ -18,14 +18,13 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 
 #: Commands that live in their own modules: name → (module, one-line help). The module
 #: defines ``configure(parser)`` (arguments only: light imports) and ``run(args) -> int``;
 #: it is imported only when its command runs (or for the parser, when it is named).
 MODULE_COMMANDS: dict[str, tuple[str, str]] = {
-    "check": ("batchrender.check", "gather OUT's frames and run the cross-size checks"),
+    "check": ("batchrender.check_command", "gather OUT's frames and run the cross-size checks"),
     "grade": ("batchrender.grade.cli", "grade students' submissions against a rubric"),
 }
 
@@ -129,24 +128,18 @@ def _executor_error(args: argparse.Namespace) -> str | None:
     if args.scheduler is not None and args.executor != "dask":
         return "--scheduler needs --executor dask"
     if args.executor == "dask":
-        import importlib.util
+        from .executors import dask_problem
 
-        if importlib.util.find_spec("distributed") is None:
-            return ("--executor dask needs the 'distributed' package: "
-                    "pip install 'batchrender[dask]'")
-        if args.scheduler is None:
-            return ("--executor dask needs --scheduler ADDRESS (the Dask scheduler, e.g. "
-                    "tcp://10.0.0.1:8786)")
+        return dask_problem(args.scheduler)
     return None
 
 
 def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     """``as_program``: this process is the command (``main()`` with the process's own
     arguments), not a caller rendering in its own process (tests). Then the cyclic garbage
-    collector stays off while the ≈ 10⁵ long-lived objects of the imports (pydantic's
+    collector stays off while the long-lived objects of the imports (pydantic's
     validators, numpy, the GL bindings) are made, and they are frozen out of every later
-    collection — including the one at exit (−50 ms for the benchmark's batch of 60 frames,
-    1.08 → 1.02–1.05 s; bench/throughput.py)."""
+    collection — including the one at exit (docs/performance.md, cold start)."""
     problem = _executor_error(args)
     if problem:
         print(f"batchrender: {problem}", file=sys.stderr)
@@ -156,7 +149,8 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     pool = None
     if args.jobs > 1:  # spawn the workers first: their start overlaps our imports and plan
         from .errors import ContextUnavailable
-        from .executors import ProcessPool, WorkerConfig
+        from .executors import WorkerConfig
+        from .executors.pool import ProcessPool
         from .output import DEFAULT_PNG_LEVEL
 
         level = DEFAULT_PNG_LEVEL if args.png_level is None else args.png_level
@@ -176,13 +170,14 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
 
 
 def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
-    from .batch import parse_shard, run_batch
+    from .batch import run_batch
     from .errors import ContextUnavailable
     from .executors import ExecutorUnavailable
-    from .gpu import Gpu  # noqa: F401  (imported now, frozen below with the rest)
+    from .gl.resources import Gpu  # noqa: F401  (imported now, frozen below with the rest)
     from .output import DEFAULT_PNG_LEVEL
+    from .plan import parse_shard
     from .render import SceneRenderer  # noqa: F401
-    from .scene import parse_size
+    from .sizes import parse_size
 
     if as_program:
         gc.freeze()  # the imports' objects: no collection walks them again
@@ -212,16 +207,13 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
                            png_level=DEFAULT_PNG_LEVEL if args.png_level is None
                            else args.png_level, progress=say, shard=shard,
                            check=not args.no_check, jobs=args.jobs,
-                           executor=pool or args.executor, scheduler=args.scheduler)
+                           executor=pool or args.executor, scheduler=args.scheduler,
+                           junit=args.junit)
     except (ContextUnavailable, ExecutorUnavailable) as e:
         print(f"batchrender: {e}", file=sys.stderr)
         return EXIT_USAGE
-    from .check import summary_lines
+    from .terminal import summary_lines
 
-    if args.junit:
-        from .junit import write_junit
-
-        write_junit(args.junit, result.scenes)
     s = result.summary()
     print(f"{s['frames_ok']}/{s['frames']} frames rendered, {s['scenes_failed']} of "
           f"{s['scenes']} scenes failed; report: {args.out / 'report.json'}, "

@@ -13,14 +13,12 @@ from __future__ import annotations
 import html
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 from urllib.parse import quote
 
-from .check import ROUNDNESS, Failure, SceneCheck, checks_of, size_key
 from .output import atomic_write
-
-if TYPE_CHECKING:
-    from .batch import FrameRecord, SceneRecord
+from .records import ROUNDNESS, Failure, FrameRecord, SceneCheck, SceneRecord, checks_of
+from .silhouettes import Silhouette
+from .sizes import size_key, split_size
 
 #: thumbnails fit inside this box (CSS pixels), keeping the frame's aspect
 THUMB_W, THUMB_H = 240, 150
@@ -70,8 +68,8 @@ def _mark(obj: str, number: int, fails: Sequence[Failure], rec: SceneRecord, siz
         if fr else None
     if sil is None:
         return ""
-    w, h = (int(v) for v in size.split("x"))
-    x0, y0, x1, y1 = sil["bbox"]
+    w, h = split_size(size)
+    x0, y0, x1, y1 = sil.bbox
     half_w = w / (2 * h)  # the frame spans x ∈ [−W/2H, W/2H], y ∈ [−½, ½] (units of H)
     left, top = (x0 + half_w) / (2 * half_w), 0.5 - y1
     wide, tall = (x1 - x0) / (2 * half_w), y1 - y0
@@ -81,9 +79,8 @@ def _mark(obj: str, number: int, fails: Sequence[Failure], rec: SceneRecord, siz
             f'height:{100 * tall:.2f}%"><span>{number}</span></div>')
 
 
-def _label_matches(sil: dict[str, object], label: str) -> bool:
-    name, index = sil["name"], sil["index"]
-    return label in (name, f"{name}#{index}")
+def _label_matches(sil: Silhouette, label: str) -> bool:
+    return label in (sil.name, f"{sil.name}#{sil.index}")
 
 
 def _frame(rec: SceneRecord, size: str) -> FrameRecord | None:
@@ -133,7 +130,7 @@ def _scene_html(rec: SceneRecord, check: SceneCheck | None) -> str:
         return "\n".join(parts)
     parts.append('<div class="frames">')
     for fr in sorted(rec.frames, key=lambda f: size_key(f.size)):
-        w, h = (int(v) for v in fr.size.split("x"))
+        w, h = split_size(fr.size)
         tw, th = thumb_size(w, h)
         fails = check.failed_at(fr.size) if check else []
         objects = _by_object(fails)

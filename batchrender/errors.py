@@ -1,9 +1,15 @@
-"""Errors that reach users: each names the file, the JSON path and what was expected."""
+"""Errors that reach users (each names the file, the JSON path and what was expected), and
+the exit codes every command ends with."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+#: every command's exit codes: 0 all done and every check passed; 1 some scene, frame, check
+#: or submission failed (the rest was still done and reported); 2 a usage error, or nothing
+#: could be done at all (no such folder, no OpenGL context)
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
 @dataclass(frozen=True)

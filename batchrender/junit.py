@@ -5,7 +5,7 @@ every object inside the frame at every size agrees with the other sizes within i
 tolerance) and ``roundness`` (spheres centred in view are round). A check with nothing to
 do is *skipped* with the reason (one size only, no object inside at every size, no centred
 sphere, rendered with ``--no-check``); a scene that does not load is one failing ``load``
-case. A failure's text is the :class:`~batchrender.check.Failure` lines.
+case. A failure's text is the :class:`~batchrender.records.Failure` lines.
 """
 
 from __future__ import annotations
@@ -13,13 +13,10 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from .check import SceneCheck, checks_of, size_key
 from .output import atomic_write
-
-if TYPE_CHECKING:
-    from .batch import FrameRecord, SceneRecord
+from .records import ROUNDNESS, FrameRecord, SceneCheck, SceneRecord, checks_of
+from .sizes import size_key
 
 CHECKS = ("render", "agreement", "roundness")
 
@@ -52,7 +49,7 @@ def _frame_cases(suite: ET.Element, rec: SceneRecord, fr: FrameRecord,
                   skipped=why or "not checked (rendered with --no-check)")
         return
     fails = check.failed_at(size)
-    agree = [str(f) for f in fails if f.measure != "roundness"]
+    agree = [str(f) for f in fails if f.measure != ROUNDNESS]
     if agree:
         _case(suite, rec.scene, f"{size} agreement", time_ms=fr.measure_ms,
               failure="\n".join(agree))
@@ -64,7 +61,7 @@ def _frame_cases(suite: ET.Element, rec: SceneRecord, fr: FrameRecord,
               skipped="no object is inside the frame at every size")
     else:
         _case(suite, rec.scene, f"{size} agreement", time_ms=fr.measure_ms)
-    rounds = [str(f) for f in fails if f.measure == "roundness"]
+    rounds = [str(f) for f in fails if f.measure == ROUNDNESS]
     if rounds:
         _case(suite, rec.scene, f"{size} roundness", failure="\n".join(rounds))
     elif not any(size in per_size for per_size in check.roundness.values()):

@@ -1,13 +1,13 @@
 """Files: PNG frames and JSON documents, written atomically (temp file + rename).
 
-PNG encoding (the measurements behind these choices: ``bench/encoders.py`` and the README's
-"Throughput" section). A frame is stored as 8-bit RGB (or RGBA), filter type 0 on every row
-(the sub/up filters made rendered frames 4–30 % smaller for ≈ 25 % more time, about what one
-more zlib level buys), in one zlib stream at ``level`` 0–9:
+PNG encoding (the measurements behind these choices: ``bench/encoders.py`` and
+docs/performance.md). A frame is stored as 8-bit RGB (or RGBA), filter type 0 on every row
+(the sub/up filters made rendered frames smaller for about the time one more zlib level
+costs), in one zlib stream at ``level`` 0–9:
 
-- ``zlib-ng`` (the `zlib-ng` package, zlib-ng's deflate): the default when installed;
-  ≈ 2.5 ms for a 1920×1080 frame at level 2, and it releases the GIL while deflating;
-- ``pillow``: the fallback when zlib-ng is missing, at the same zlib level (≈ 6× slower).
+- ``zlib-ng`` (the `zlib-ng` package, zlib-ng's deflate): the default when installed; it
+  releases the GIL while deflating;
+- ``pillow``: the fallback when zlib-ng is missing, at the same zlib level (slower).
 
 Both are lossless; the tests decode every encoder's output with Pillow and compare exactly.
 """
@@ -24,8 +24,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-#: zlib level. 2: smaller files than Pillow's level 1 at 1/6 of its time; level 1 is 14 %
-#: faster but 37 % larger (bench/encoders.py, the shipped scenes at five sizes)
+#: zlib level. 2: smaller files than Pillow's level 1 in less time; level 1 is faster but
+#: larger (bench/encoders.py, docs/performance.md)
 DEFAULT_PNG_LEVEL = 2
 
 Encoder = Literal["zlib-ng", "pillow"]
@@ -40,7 +40,7 @@ def atomic_write(path: Path, data: bytes) -> None:
     new file next to it (``.<name>.<random>.tmp``, created exclusively, so writers on other
     processes or machines sharing the folder never collide), then renamed over it. The file
     gets the usual permissions (0666 less the umask). (Not :mod:`tempfile`: importing it
-    costs ≈ 10 ms of every process's start.)"""
+    would cost every process's start.)"""
     path.parent.mkdir(parents=True, exist_ok=True)
     while True:
         tmp = path.parent / f".{path.name}.{os.urandom(6).hex()}.tmp"
@@ -91,7 +91,7 @@ def _copy_pixels(dst: NDArray[np.uint8], src: NDArray[np.uint8]) -> None:
 
     When ``src``'s pixels are packed (a C-contiguous image or a row-flipped view of one),
     numpy copies whole rows; otherwise (an RGB view of RGBA, pixel stride 4) one strided
-    pass per channel, which runs ≈ 4× faster than numpy's 3-byte inner loops.
+    pass per channel, which runs faster than numpy's 3-byte inner loops.
     """
     c = src.shape[2]
     if src.strides[2] == 1 and src.strides[1] == c:
@@ -112,8 +112,8 @@ def _encode_zlib_ng(img: NDArray[np.uint8], level: int) -> bytes:
 
     h, w, c = img.shape
     # the zlib stream's input: per row, the filter-type byte (0 = none), then the pixels;
-    # fed in bands of rows through one small reused buffer (cache-sized: 2.5 ms against
-    # 3.1 ms with one frame-sized buffer at 1080p, bench/encoders.py; no allocation per PNG)
+    # fed in bands of rows through one small reused buffer (cache-sized, faster than one
+    # frame-sized buffer: bench/encoders.py; no allocation per PNG)
     band = max(1, min(h, _BAND_BYTES // (1 + w * c)))
     rows = np.empty((band, 1 + w * c), dtype=np.uint8)
     rows[:, 0] = 0

@@ -1,4 +1,4 @@
-"""Frames: one resolved scene drawn at one size on a :class:`~batchrender.gpu.Gpu`.
+"""Frames: one resolved scene drawn at one size on a :class:`~batchrender.gl.resources.Gpu`.
 
 Per scene, a :class:`Camera` holds the float64 view; per size it computes the projection
 from that frame's aspect and notifies its subscribers — one :class:`_Binding` per program
@@ -23,10 +23,11 @@ from numpy.typing import NDArray
 
 from . import transforms as tf
 from .errors import LimitExceeded
-from .gpu import Gpu, Program, f32, i32
+from .gl.programs import Program
+from .gl.resources import Gpu, f32, i32
+from .glsl import ProgramSpec
 from .resolve import SPECULAR, DrawItem, ResolvedScene
-from .scene import MAX_PIXELS
-from .shaders import ProgramSpec
+from .sizes import MAX_PIXELS
 
 
 @dataclass
@@ -39,7 +40,7 @@ class Frame:
 
     ``labels``: the id pass as read back, when asked for — ``(H, W) uint16``, **bottom row
     first** (GL's order), 0 for the background and k + 1 for node k; the context's buffer
-    like ``image``. This is what :class:`batchrender.check.FrameMeasurer` measures, without
+    like ``image``. This is what :class:`batchrender.worker.FrameMeasurer` measures, without
     any conversion."""
 
     width: int
@@ -277,7 +278,7 @@ class SceneRenderer:
         """Draw and read back. The colour comes from an RGBA8 target (MSAA resolved and
         supersampling box-filtered as the scene asks), read back as RGBA, or as RGB with
         ``rgb`` (what a PNG needs: llvmpipe's RGB readback plus packing its rows costs less
-        than packing RGB out of RGBA, bench/throughput.py); ``ids`` adds the object-id pass
+        than packing RGB out of RGBA, docs/performance.md); ``ids`` adds the object-id pass
         as ``Frame.ids``, ``labels`` as ``Frame.labels`` (the raw readback; no conversion)."""
         self.check_size(width, height)
         self.gpu.activate()
@@ -335,8 +336,8 @@ class SceneRenderer:
 
     def _readback_color(self, fbo: moderngl.Framebuffer, w: int, h: int,
                         channels: int = 4) -> NDArray[np.uint8]:
-        # llvmpipe reads RGBA8 straight out (0.6 ms at 1920×1080), RGB through a conversion
-        # (1.8 ms); the buffer is the context's, reused per size
+        # llvmpipe reads RGBA8 straight out, RGB through a conversion; the buffer is the
+        # context's, reused per size
         buf = self.gpu.scratch("rgba" if channels == 4 else "rgb", (h, w, channels), np.uint8)
         fbo.read_into(buf, components=channels, alignment=1)
         out: NDArray[np.uint8] = buf[::-1]
@@ -345,7 +346,7 @@ class SceneRenderer:
     def _id_pass(self, w: int, h: int) -> NDArray[np.uint16]:
         """The id pass into a 16-bit unsigned integer target (node + 1, 0 for none), read
         back as it is — bottom row first, half the bytes of a float target, and no
-        float → int conversion (which cost 3 ms at 1920×1080)."""
+        float → int conversion."""
         gpu, ctx = self.gpu, self.gpu.ctx
         fbo = gpu.framebuffer("id", w, h)
         self.camera.set_frame(w, h)
@@ -366,7 +367,7 @@ def _box_down(img: NDArray[np.uint8], k: int) -> NDArray[np.uint8]:
     """(k·H, k·W, C) → (H, W, C): the mean of each k × k block, rounded to nearest."""
     h, w, c = img.shape[0] // k, img.shape[1] // k, img.shape[2]
     acc = np.zeros((h, w, c), np.uint16)  # k ≤ 4: at most 16 · 255, fits
-    for dy in range(k):  # k² strided adds: ~5× faster than a reshape-and-sum over 2 axes
+    for dy in range(k):  # k² strided adds: faster than a reshape-and-sum over 2 axes
         for dx in range(k):
             acc += img[dy::k, dx::k]
     acc += (k * k) // 2  # round half up

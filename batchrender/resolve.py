@@ -4,7 +4,7 @@ The object tree is a composite: :func:`_resolve_node` passes its parent's world 
 down once (``world = parent @ own``), so every :class:`DrawItem` carries its final float64
 world and normal matrices. A resolved scene is immutable and holds no GL handles; the
 renderer maps its :class:`~batchrender.meshes.MeshData` and
-:class:`~batchrender.shaders.ProgramSpec` keys to per-context resources.
+:class:`~batchrender.glsl.ProgramSpec` keys to per-context resources.
 """
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ import numpy as np
 
 from . import transforms as tf
 from .errors import Issue, SceneError
+from .glsl import ProgramSpec, shader_dir
 from .meshes import MeshData, MeshError, MeshLibrary
-from .paths import UnsafePath, resolve_inside
+from .sandbox import UnsafePath, resolve_inside
 from .scene import (
     MAX_LIGHTS,
     BuiltinMesh,
@@ -32,7 +33,6 @@ from .scene import (
     Step,
     Translate,
 )
-from .shaders import ProgramSpec, shader_dir
 
 SPECULAR = {"lambert": 0, "phong": 1, "blinn": 2}
 #: the all-effects program: every effect chosen at run time (see material_program)

@@ -11,34 +11,30 @@ from __future__ import annotations
 import difflib
 import json
 import math
-import re
 from collections.abc import Iterator, Sequence
-from functools import cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
     AfterValidator,
-    BaseModel,
     BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
     Tag,
     ValidationError,
-    ValidationInfo,
     field_validator,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
 
 from .errors import Issue, SceneError, json_path
-from .paths import UnsafePath, check_relative
+from .sandbox import UnsafePath, check_relative
+from .sizes import SIZE_PATTERN, parse_size
+from .validation import MISSING, Model, dedupe, explained, jsonable, strict_json, unknown_key
 
 # ---- limits: anything beyond these is refused at validation, with its path -----------------
 MAX_COORD = 1e9  #: |coordinate| in world units; keeps every product of matrices finite
-MAX_SIZE = 16384  #: pixels per side (the context may allow less; checked before rendering)
-MAX_PIXELS = 64 * 1024 * 1024  #: per frame, after supersampling
 MAX_LIGHTS = 8
 MAX_NODES = 10_000
 MAX_DEPTH = 32
@@ -53,64 +49,6 @@ Gain = Annotated[float, Field(allow_inf_nan=False, ge=0.0, le=1e3)]
 Vec3 = tuple[Coord, Coord, Coord]
 Color = tuple[Unit, Unit, Unit]
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")]
-
-
-class Model(BaseModel):
-    """Base: unknown keys are refused with a suggestion, models are immutable.
-
-    An unknown key is pydantic's own ``extra_forbidden`` error, so it is reported together
-    with every other problem of the document; :func:`unknown_key` words it. For that, each
-    JSON object notes, in the validation context, which keys it could have had."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=False)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _note_keys(cls, data: Any, info: ValidationInfo) -> Any:
-        if isinstance(data, dict) and isinstance(info.context, dict):
-            info.context.setdefault(KNOWN_KEYS, {})[id(data)] = _keys_of(cls)
-        return data
-
-
-@cache
-def _keys_of(model: type[BaseModel]) -> tuple[str, ...]:
-    """The JSON keys ``model`` accepts, sorted (worked out once per model class)."""
-    return tuple(sorted(f.alias or n for n, f in model.model_fields.items()))
-
-
-#: the validation context's entry: id(JSON object) → the keys its model accepts
-KNOWN_KEYS = "known_keys"
-
-
-def unknown_key(loc: tuple[int | str, ...], data: Any,
-                context: dict[str, Any]) -> tuple[Issue, str | None]:
-    """The issue for an ``extra_forbidden`` error at ``loc`` (cleaned to JSON keys and
-    indices): on the object that holds the key, with the closest known key and the list;
-    and the JSON path of that closest key, whose "missing" the typo already explains."""
-    *parent, key = loc
-    node = data
-    for part in parent:
-        try:
-            node = node[part]
-        except (KeyError, IndexError, TypeError):
-            node = None
-            break
-    at = json_path(tuple(parent))
-    known: tuple[str, ...] | None = context.get(KNOWN_KEYS, {}).get(id(node))
-    if known is None:
-        return Issue(at, f"unknown key {str(key)!r}"), None
-    close = difflib.get_close_matches(str(key), known, n=1)
-    hint = f" (did you mean {close[0]!r}?)" if close else ""
-    meant = json_path((*parent, close[0])) if close else None
-    return Issue(at, f"unknown key {str(key)!r}{hint}; expected keys: {', '.join(known)}"), meant
-
-
-def explained(issues: list[Issue], meant: set[str | None]) -> list[Issue]:
-    """``issues`` without the "missing" of a key that an unknown key's typo stands for."""
-    return [i for i in issues if not (i.path in meant and i.message == MISSING)]
-
-
-MISSING = "missing (required)"
 
 
 def _length(v: Sequence[float]) -> float:
@@ -381,22 +319,6 @@ class Node(Model):
 
 
 # ---- render settings --------------------------------------------------------------------------
-_SIZE_RE = re.compile(r"^([1-9][0-9]{0,4})x([1-9][0-9]{0,4})$")
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """``"640x480"`` → ``(640, 480)``; raises ValueError with what was expected."""
-    m = _SIZE_RE.match(text.strip())
-    if not m:
-        raise ValueError(f"expected WIDTHxHEIGHT such as 640x480, got {text!r}")
-    w, h = int(m.group(1)), int(m.group(2))
-    if w > MAX_SIZE or h > MAX_SIZE:
-        raise ValueError(f"{text}: each side must be at most {MAX_SIZE}")
-    if w * h > MAX_PIXELS:
-        raise ValueError(f"{text}: at most {MAX_PIXELS} pixels a frame")
-    return w, h
-
-
 def _size(v: Any) -> str:
     if not isinstance(v, str):
         raise PydanticCustomError("size", 'expected a string such as "640x480"', {})
@@ -408,7 +330,7 @@ def _size(v: Any) -> str:
 
 
 SizeText = Annotated[str, BeforeValidator(_size),
-                     Field(json_schema_extra={"pattern": _SIZE_RE.pattern})]
+                     Field(json_schema_extra={"pattern": SIZE_PATTERN})]
 
 
 class Render(Model):
@@ -469,53 +391,10 @@ class Scene(Model):
 
 
 # ---- loading ----------------------------------------------------------------------------------
-class _NonFinite:
-    """Stands in for ``NaN``, ``Infinity`` or an overflowing literal while parsing, so that
-    the error can name its JSON path (found by :func:`_non_finite` afterwards)."""
-
-    def __init__(self, message: str) -> None:
-        self.message = message
-
-
-def _reject_constant(name: str) -> _NonFinite:
-    return _NonFinite(f"{name} is not valid JSON (numbers must be finite)")
-
-
-def _finite_float(text: str) -> float | _NonFinite:
-    v = float(text)
-    if not math.isfinite(v):
-        return _NonFinite(f"number {text} is out of range (not a finite double)")
-    return v
-
-
-def _non_finite(data: Any) -> list[Issue]:
-    """Every :class:`_NonFinite` in parsed JSON, with its JSON path (iterative: any depth)."""
-    found: list[Issue] = []
-    stack: list[tuple[tuple[int | str, ...], Any]] = [((), data)]
-    while stack:
-        loc, v = stack.pop()
-        if isinstance(v, _NonFinite):
-            found.append(Issue(json_path(loc), v.message))
-        elif isinstance(v, dict):
-            stack.extend(((*loc, k), x) for k, x in reversed(v.items()))
-        elif isinstance(v, list):
-            stack.extend(((*loc, i), x) for i, x in reversed(list(enumerate(v))))
-    return found
-
-
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in pairs:
-        if k in out:
-            raise ValueError(f"duplicate key {k!r}")
-        out[k] = v
-    return out
-
-
 def _describe(err: Any) -> str:
     """A pydantic error → what was expected, in plain words."""
     t, ctx, inp = err["type"], err.get("ctx") or {}, err.get("input")
-    got = f", got {json.dumps(inp)[:60]}" if _jsonable(inp) else ""
+    got = f", got {json.dumps(inp)[:60]}" if jsonable(inp) else ""
     if t == "missing":
         return MISSING
     if t in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
@@ -548,10 +427,6 @@ def _describe(err: Any) -> str:
 
 _OWN_ERRORS = {"step", "mesh", "shader", "scale", "camera", "node", "size", "path",
                "axis", "matrix", "attenuation"}
-
-
-def _jsonable(v: Any) -> bool:
-    return isinstance(v, int | float | str | bool) and not isinstance(v, dict)
 
 
 # Pydantic adds union tags and validator names to error locations; a JSON path has neither.
@@ -624,7 +499,7 @@ def validate_scene(data: Any, file: str = "<scene>") -> Scene:
                 meant.add(m)
                 continue
             issues.append(_short_array(loc, data) or Issue(json_path(loc), _describe(err)))
-        raise SceneError(file, explained(_dedupe(issues), meant)) from None
+        raise SceneError(file, explained(dedupe(issues), meant)) from None
     issues = list(_cross_references(scene))
     if issues:
         raise SceneError(file, issues)
@@ -664,16 +539,6 @@ def _short_array(loc: tuple[int | str, ...], data: Any) -> Issue | None:
     return Issue(json_path(loc[:-1]), f"expected {want} {noun}, got {len(parent)}")
 
 
-def _dedupe(issues: list[Issue]) -> list[Issue]:
-    seen: set[tuple[str, str]] = set()
-    out = []
-    for i in issues:
-        if (i.path, i.message) not in seen:
-            seen.add((i.path, i.message))
-            out.append(i)
-    return out
-
-
 def _cross_references(scene: Scene) -> Iterator[Issue]:
     """What pydantic cannot see alone: names that refer to other parts of the file."""
     names: dict[str, str] = {}
@@ -699,15 +564,6 @@ def _unknown(kind: str, name: str, known: dict[str, Any]) -> str:
     close = difflib.get_close_matches(name, list(known), n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     return f"unknown {kind} {name!r}{hint}; defined: {', '.join(sorted(known)) or 'none'}"
-
-
-def strict_json(text: str | bytes) -> tuple[Any, list[Issue]]:
-    """JSON as scenes and rubrics are read: a duplicate key raises ``ValueError`` (bad syntax
-    ``json.JSONDecodeError``); each ``NaN``, ``Infinity`` or overflowing number comes back as
-    an :class:`Issue` with its JSON path, which Python's json module would accept."""
-    data = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
-                      object_pairs_hook=_no_duplicates)
-    return data, _non_finite(data)
 
 
 def parse_scene(text: str | bytes, file: str = "<scene>") -> Scene:

@@ -33,7 +33,7 @@ SHARED_MODELS = ROOT.parent / "shared" / "models"
 @pytest.fixture(scope="session")
 def _gpu_session() -> Iterator[Any]:
     from batchrender.errors import ContextUnavailable
-    from batchrender.gpu import Gpu
+    from batchrender.gl.resources import Gpu
 
     try:
         gpu = Gpu()

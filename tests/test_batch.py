@@ -7,8 +7,8 @@ from pathlib import Path
 
 from conftest import SCENES, minimal_scene
 
-from batchrender.batch import plan, scene_names
 from batchrender.meshes import MeshLibrary
+from batchrender.plan import plan, scene_names
 
 
 def test_a_mesh_used_by_many_objects_and_scenes_loads_once(tmp_path: Path) -> None:

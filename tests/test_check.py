@@ -18,21 +18,13 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from batchrender import api
-from batchrender.check import (
-    POSITION_PX,
-    ROUNDNESS,
-    Failure,
-    Silhouette,
-    compare,
-    evaluate,
-    measure,
-    mesh_sphere,
-    scene_spheres,
-    sphere_ellipse,
-    sphere_expectations,
-)
 from batchrender.meshes import MeshData, MeshLibrary, uv_sphere
+from batchrender.records import ROUNDNESS, Failure
+from batchrender.resolution_check import compare, evaluate
 from batchrender.scene import BuiltinMesh
+from batchrender.silhouettes import Silhouette, measure
+from batchrender.spheres import mesh_sphere, scene_spheres, sphere_ellipse, sphere_expectations
+from batchrender.tolerances import POSITION_PX
 
 Inside = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -159,11 +151,11 @@ def test_measure_equals_the_definitions(h: int, w: int, labels: int, seed: int,
         r0, c0 = rng.integers(0, h), rng.integers(0, w)
         dr, dc = rng.integers(1, h + 1), rng.integers(1, w + 1)
         ids[r0:r0 + dr, c0:c0 + dc] = rng.integers(0, labels)
-    import batchrender.check as check
+    import batchrender.silhouettes as silhouettes
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(check, "BAND_PIXELS", limits[0])
-        mp.setattr(check, "CHUNK_CELLS", limits[1])
+        mp.setattr(silhouettes, "BAND_PIXELS", limits[0])
+        mp.setattr(silhouettes, "CHUNK_CELLS", limits[1])
         got = {s.index: s for s in measure(ids, [f"n{i}" for i in range(labels)])}
     want = straightforward(ids)
     assert set(got) == set(want)
@@ -397,6 +389,57 @@ def test_uv_sphere_faceting_from_circumradii() -> None:
     assert mesh_sphere(ico) is None  # an icosahedron is 20 % inside its sphere
 
 
+# The course's 16-band × 32-segment UV sphere (vertices on the unit sphere), its faceting
+# worked out here and not taken from batchrender. Each face is a quad between latitudes φ and
+# φ' = φ + π/16 and longitudes λ ± π/32 (at the poles the quad degenerates to a cap
+# triangle). Its corners are mirror images across the meridian plane at λ, so its two chords
+# along the latitude circles are parallel and the quad is planar, whichever diagonal splits
+# it. In that meridian plane (coordinates ρ along the direction λ, y up) the face is the line
+# through P = (c·cos φ, sin φ) and P' = (c·cos φ', sin φ'), c = cos(π/32) (the chords'
+# midpoints), at distance |P × P'| / |P' − P| from the centre:
+#     c·sin Δ / (2·sin(Δ/2)·√(cos²φ̄ + c²·sin²φ̄)) = c·cos(Δ/2) / √(1 − (1 − c²)·sin²φ̄)
+# with Δ = π/16 and φ̄ the band's mid-latitude. Nearest the centre where sin²φ̄ is least: the
+# two bands next to the equator, φ̄ = ±π/32. There Δ/2 = π/32 too, so the distance is
+#     cos²(π/32) / √(1 − sin⁴(π/32)) = cos(π/32) / √(1 + sin²(π/32))
+UV_FACETING = 1.0 - math.cos(math.pi / 32) / math.sqrt(1.0 + math.sin(math.pi / 32) ** 2)
+
+
+def uv_sphere_faces_f64(bands: int = 16, segments: int = 32) -> np.ndarray:
+    """(n, 3, 3) float64 triangles of the UV sphere as the course's sphere.h lays it out
+    (poles on ±y, caps of single triangles, every other band a ring of quads split along one
+    diagonal), built here with no rounding to float32."""
+    def at(i: int, j: int) -> tuple[float, float, float]:
+        lat = -math.pi / 2 + math.pi * i / bands
+        lon = 2 * math.pi * j / segments
+        return (math.cos(lat) * math.cos(lon), math.sin(lat), math.cos(lat) * math.sin(lon))
+
+    tris = []
+    for i in range(bands):
+        for j in range(segments):
+            a, b, c, d = at(i, j), at(i, j + 1), at(i + 1, j), at(i + 1, j + 1)
+            if i > 0:
+                tris.append((a, c, b))
+            if i < bands - 1:
+                tris.append((c, d, b))
+    return np.array(tris, np.float64)
+
+
+def test_uv_sphere_faceting_worked_out_by_hand() -> None:
+    # the closed form above against a brute force over this file's own float64 triangles:
+    # each face plane's distance from the centre, |n · p| / |n|
+    t = uv_sphere_faces_f64()
+    assert t.shape == (2 * 32 * 15, 3, 3)
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    dist = np.abs(np.einsum("ij,ij->i", n, t[:, 0])) / np.linalg.norm(n, axis=1)
+    assert 1.0 - dist.min() == pytest.approx(UV_FACETING, abs=1e-14)
+    assert abs(UV_FACETING - 0.0095616493) < 1e-10  # evaluated by hand
+    # and batchrender's measure of its built-in sphere (float32 vertices: the plane
+    # distances move by a few float32 ulps, 2⁻²⁴ ≈ 6e-8)
+    fit = mesh_sphere(MeshLibrary().get(BuiltinMesh(builtin="sphere")))
+    assert fit is not None
+    assert fit[2] == pytest.approx(UV_FACETING, abs=3e-7)
+
+
 def test_sphere_expectations_from_the_scene_alone(tmp_path: Path) -> None:
     scene = minimal_scene(objects=[
         {"name": "centred", "mesh": "ball", "material": "m"},
@@ -408,10 +451,18 @@ def test_sphere_expectations_from_the_scene_alone(tmp_path: Path) -> None:
     assert [s.index for s in scene_spheres(r)] == [0, 1]  # the egg is not a sphere
     exp = sphere_expectations(r, 640, 480)
     assert set(exp) == {0}  # "off" is 22° off axis: visibly elongated at 480 px
-    eps = mesh_sphere(r.items[0].mesh)[2]  # type: ignore[index]
-    # distance 5, radius 1, fov 60°: a = tan(asin(1/5)) on the image plane, over 2·tan(30°)
+    # the mesh is the course's 16 × 32 UV sphere: every vertex on this file's float64 grid
+    verts = r.items[0].mesh.vertices[:, :3].astype(np.float64)
+    grid = uv_sphere_faces_f64().reshape(-1, 3)
+    assert len(verts) == len(grid) == 2880
+    assert np.abs(verts[:, None, :] - np.unique(grid.round(12), axis=0)[None]).max(
+        axis=2).min(axis=1).max() < 1e-6
+    # distance 5, radius 1, fov 60°: a = tan(asin(1/5)) on the image plane, over 2·tan(30°);
+    # centred (θ ≈ 1e-8 from float32 vertices), so a − b ≈ 0 and the allowance is 3·ε·a for
+    # the faceting ε worked out above (float32 vertices move ε by under 3e-7)
     a = math.tan(math.asin(0.2)) / (2 * math.tan(math.radians(30)))
-    assert exp[0] == pytest.approx(3 * eps * a, rel=1e-6)  # float32 vertices: θ ≈ 1e-8
+    assert a == pytest.approx(0.176776695, abs=1e-9)  # = 1 / √32: tan(asin ⅕) = 1/√24
+    assert exp[0] == pytest.approx(3 * UV_FACETING * a, abs=3 * 3e-7 * a)
     # at a tiny size even the off-axis sphere is round to within a quarter pixel
     assert set(sphere_expectations(r, 8, 6)) == {0, 1}
 

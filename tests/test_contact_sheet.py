@@ -4,15 +4,20 @@ The page under test is built from a real gathered run: the lecture's four sphere
 correctly at two sizes, plus one matrix job whose projection keeps the course template's
 fixed 4:3 aspect (monkeypatched), plus a scene that does not load. So the page must show a
 passing row, a row with failed checks marked on the thumbnail of the wrong size, and an
-error row.
+error row. Then the page built from records made by hand (tests/sheet_records.py): each
+thumbnail's size, each box's place and number, the captions and the summary, worked out here
+from those records; and the same bytes however the records were built.
 """
 
 from __future__ import annotations
 
 import functools
 import json
+import os
 import re
 import shutil
+import subprocess
+import sys
 from collections.abc import Iterator
 from html.parser import HTMLParser
 from pathlib import Path
@@ -22,11 +27,12 @@ import numpy as np
 import pytest
 from browser import chromium_or_skip, dump_dom, screenshot
 from conftest import SCENES, minimal_scene
+from sheet_records import ALPHA_FAILURES, records
 
+import batchrender
 from batchrender import batch, cli
 from batchrender import transforms as tf
-from batchrender.check import check_scenes, gather
-from batchrender.contact_sheet import render_index
+from batchrender.contact_sheet import THUMB_H, THUMB_W, render_index
 
 GOOD = ["160x120", "200x200"]
 WRONG = "320x180"
@@ -117,11 +123,7 @@ def check_page(html: str, out: Path) -> None:
 
 
 def test_index_is_self_contained_and_marks_failures(out: Path) -> None:
-    html = (out / "index.html").read_text()
-    check_page(html, out)
-    scenes = gather(out)
-    check_scenes(scenes)
-    assert html == render_index(scenes)  # `check` wrote it from the gathered records
+    check_page((out / "index.html").read_text(), out)
 
 
 @pytest.mark.slow
@@ -143,3 +145,207 @@ def test_index_in_headless_chromium(out: Path, tmp_path: Path) -> None:
     assert red.sum() > 50
     keep = Path("/tmp/batchrender-contact-sheet.png")  # for a person to look at
     shutil.copy(png, keep)
+
+
+# ---- the page from records built by hand (tests/sheet_records.py) -----------------------------
+VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source",
+        "track", "wbr"}
+
+
+class Node:
+    def __init__(self, tag: str, attrs: dict[str, str], parent: Node | None) -> None:
+        self.tag, self.attrs, self.parent = tag, attrs, parent
+        self.children: list[Node] = []
+        self.own_text: list[str] = []
+
+    def text(self) -> str:
+        return "".join(self.own_text) + "".join(c.text() for c in self.children)
+
+    def find(self, tag: str, cls: str | None = None) -> list[Node]:
+        out = []
+        for c in self.children:
+            if c.tag == tag and (cls is None or cls in classes(c.attrs)):
+                out.append(c)
+            out += c.find(tag, cls)
+        return out
+
+
+class Tree(HTMLParser):
+    """The page as a tree of elements (void elements closed at once)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.root = self.at = Node("#document", {}, None)
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        node = Node(tag, {k: v or "" for k, v in attrs}, self.at)
+        self.at.children.append(node)
+        if tag not in VOID:
+            self.at = node
+
+    def handle_endtag(self, tag: str) -> None:
+        assert self.at.tag == tag, f"</{tag}> closes <{self.at.tag}>"
+        assert self.at.parent is not None
+        self.at = self.at.parent
+
+    def handle_data(self, data: str) -> None:
+        self.at.own_text.append(data)
+
+
+def tree(html: str) -> Node:
+    t = Tree()
+    t.feed(html)
+    t.close()
+    assert t.at is t.root, "unclosed elements"
+    return t.root
+
+
+def style(node: Node) -> dict[str, str]:
+    return dict(tuple(p.strip() for p in d.split(":", 1))  # type: ignore[misc]
+                for d in node.attrs.get("style", "").split(";") if d.strip())
+
+
+def percent(value: str) -> float:
+    assert value.endswith("%"), value
+    return float(value[:-1]) / 100
+
+
+# thumbnail (width, height) in CSS px: the frame scaled by min(240 / W, 150 / H), at least 8
+THUMBS = {
+    "240x100": (240, 100),  # min(1, 1.5) = 1
+    "100x300": (50, 150),  # min(2.4, 0.5) = 0.5
+    "320x240": (200, 150),  # min(0.75, 0.625) = 0.625
+    "1920x1080": (240, 135),  # min(0.125, 0.139) = 0.125
+    "64x48": (200, 150),  # min(3.75, 3.125) = 3.125
+    "4000x10": (240, 8),  # 0.06: 240 × 0.6, the height raised to 8
+    "300x300": (150, 150),  # 0.5
+}
+# scene → its thumbnails, smallest frame (pixel count) first
+FIGURES = {"alpha": ["240x100", "100x300", "320x240", "1920x1080"],
+           "beta": ["64x48", "4000x10"], "gamma": ["300x300"], "broken": []}
+# size → object → (left, top, width, height) of its box as fractions of the frame, from the
+# bbox in pixels (x from the left edge = W/2 + x·H, y from the top = H/2 − y·H)
+MARKS = {
+    # H = 100: ball x ∈ [120 − 60, 120 + 10] px, y1 = 0.2 → 50 − 20 = 30 px from the top
+    "240x100": {"ball": (60 / 240, 30 / 100, 70 / 240, 50 / 100)},
+    # H = 300: cube x ∈ [50 − 30, 50 + 30], top 150 − 90 = 60, 90 px tall
+    "100x300": {"cube": (20 / 100, 60 / 300, 60 / 100, 90 / 300)},
+    # H = 240: ball x ∈ [160 − 120, 160], top 120 − 60; cube x ∈ [160 + 60, 160 + 120],
+    # top 120 − 30, 60 px tall
+    "320x240": {"ball": (40 / 320, 60 / 240, 120 / 320, 120 / 240),
+                "cube": (220 / 320, 90 / 240, 60 / 320, 60 / 240)},
+}
+NUMBER = {"ball": 1, "cube": 2}  # in the order of the check's first failure of each
+
+
+def test_sheet_from_hand_made_records() -> None:
+    assert (THUMB_W, THUMB_H) == (240, 150)
+    html = render_index(records())
+    page = tree(html)
+    sections = page.find("section")
+    assert [s.attrs["data-scene"] for s in sections] == ["alpha", "beta", "gamma", "broken"]
+    assert {s.attrs["data-scene"]: s.attrs["data-status"] for s in sections} == {
+        "alpha": "failed", "beta": "passed", "gamma": "unchecked", "broken": "load-failed"}
+    assert [s.attrs["id"] for s in sections] == [
+        "scene-alpha", "scene-beta", "scene-gamma", "scene-broken"]
+    # 4 scenes; frames: alpha 3 of 4 (1920x1080 failed), beta 2, gamma 1; alpha's 3 failures
+    summary = " ".join(p.text() for p in page.find("p", "summary"))
+    assert "4 scenes, 6/7 frames rendered, 3 failed checks" in summary
+
+    srcs = []
+    for s in sections:
+        scene = s.attrs["data-scene"]
+        figures = s.find("figure")
+        assert [f.attrs["data-size"] for f in figures] == FIGURES[scene]
+        for fig in figures:
+            size = fig.attrs["data-size"]
+            (thumb,) = fig.find("div", "thumb")
+            tw, th = THUMBS[size]
+            assert style(thumb)["width"] == f"{tw}px" and style(thumb)["height"] == f"{th}px"
+            # failures at this size: alpha's ball twice at 240x100, its cube once at 100x300,
+            # all three at 320x240 (the other size of every pair)
+            n_fail = {"240x100": 2, "100x300": 1, "320x240": 3}.get(size, 0)
+            assert int(fig.attrs["data-failures"]) == n_fail
+            assert ("failed" in classes(thumb.attrs)) == (scene == "alpha"), size
+            caption = " ".join(c.text() for c in fig.find("figcaption"))
+            if size == "1920x1080":  # the failed render: a placeholder with the first line
+                assert fig.find("img") == [] and "placeholder" in classes(thumb.attrs)
+                assert thumb.text() == "GL_OUT_OF_MEMORY: framebuffer"
+                assert "render failed" in caption
+                continue
+            (img,) = thumb.find("img")
+            (link,) = thumb.find("a")
+            assert (img.attrs["width"], img.attrs["height"]) == (str(tw), str(th))
+            assert link.attrs["href"] == img.attrs["src"]
+            srcs.append(img.attrs["src"])
+            if n_fail:
+                assert f"{n_fail} failed check{'s' if n_fail > 1 else ''}" in caption
+            elif scene == "gamma":
+                assert "not checked" in caption
+            else:
+                assert "✓" in caption and "failed" not in caption
+            # the numbered boxes, inside this thumbnail, where the bboxes are
+            marks = {m.attrs["data-object"]: m for m in thumb.find("div", "mark")}
+            assert set(marks) == set(MARKS.get(size, {}))
+            for obj, box in MARKS.get(size, {}).items():
+                st = style(marks[obj])
+                got = tuple(percent(st[k]) for k in ("left", "top", "width", "height"))
+                assert got == pytest.approx(box, abs=5e-5), (size, obj)
+                assert marks[obj].text() == str(NUMBER[obj])
+                title = marks[obj].attrs["title"].splitlines()
+                mine = [f for f in ALPHA_FAILURES if f[0] == obj and size in f[1:3]]
+                assert len(title) == len(mine)
+                assert all("alpha" in t and obj in t and f[3] in t
+                           for t, f in zip(title, mine, strict=True))
+            # the list under the thumbnail: the same numbers, each failed measure and the
+            # size it disagrees with
+            items = fig.find("li")
+            assert [int(li.attrs["value"]) for li in items] == [
+                NUMBER[o] for o in MARKS.get(size, {})]
+            for li in items:
+                obj = li.find("b")[0].text()
+                for o, a, b, measure, *_ in ALPHA_FAILURES:
+                    if o == obj and size in (a, b):
+                        assert measure in li.text() and (b if size == a else a) in li.text()
+    assert srcs == ["alpha/240x100.png", "alpha/100x300.png", "alpha/320x240.png",
+                    "beta/64x48.png", "beta/4000x10.png", "gamma/my%20frame.png"]
+    # the scene that did not load: its error as text (escaped), no thumbnails
+    broken = sections[3]
+    (pre,) = broken.find("pre")
+    assert pre.text() == "camera: eye and target must differ <b>&</b>" and not pre.children
+    assert "load failed" in broken.find("h2")[0].text()
+    # self-contained: nothing from a network, no script, relative links only
+    nodes = list(_walk(page))
+    assert not {n.tag for n in nodes} & {"script", "link", "iframe", "object", "embed", "base"}
+    refs = [v for n in nodes for k, v in n.attrs.items() if k in ("src", "href", "srcset")]
+    assert len(refs) == 2 * len(srcs)
+    assert all(not re.match(r"^[a-z][a-z0-9+.-]*:|^/", r) for r in refs), refs
+    assert "http:" not in html and "https:" not in html and "url(" not in html
+    assert "@import" not in html
+
+
+def _walk(node: Node) -> Iterator[Node]:
+    for c in node.children:
+        yield c
+        yield from _walk(c)
+
+
+def test_sheet_is_the_same_however_the_records_were_built() -> None:
+    html = render_index(records())
+    # frames in another order, silhouettes reversed, dicts filled in another key order
+    assert render_index(records(shuffled=True)) == html
+    # and in fresh interpreters with other string-hash seeds (the order of a set of names
+    # differs between them: an order taken from one would show here, most of the time)
+    pkg = Path(batchrender.__file__).resolve().parent.parent
+    code = ("import sys; from sheet_records import records; "
+            "from batchrender.contact_sheet import render_index; "
+            "sys.stdout.buffer.write(render_index(records()).encode())")
+    runs = [subprocess.Popen(
+        [sys.executable, "-c", code], cwd=pkg, stdout=subprocess.PIPE,
+        env={**os.environ, "PYTHONHASHSEED": seed,
+             "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), str(pkg)])})
+        for seed in ("1", "2", "3")]  # in parallel: about one interpreter start in all
+    for run in runs:
+        stdout, _ = run.communicate(timeout=60)
+        assert run.returncode == 0
+        assert stdout == html.encode()

@@ -18,7 +18,7 @@ from reference import render_reference
 
 from batchrender import api
 from batchrender.batch import run_batch
-from batchrender.gpu import Gpu
+from batchrender.gl.resources import Gpu
 from batchrender.meshes import MeshLibrary
 from batchrender.render import SceneRenderer
 from batchrender.resolve import ResolvedScene, resolve

@@ -311,7 +311,7 @@ def test_memory_and_triangle_limits(tmp_path: Path, _gpu_session: Any) -> None:
         return edit
 
     _variant(subs, "huge", mesh(1024, 2048))  # 3 × 4.19 M triangles: over the 12 M limit
-    _variant(subs, "greedy", mesh(600, 1200))  # 3 × 1.44 M: allowed, needs ≈ 1.2 GiB
+    _variant(subs, "greedy", mesh(800, 1600))  # 3 × 2.56 M triangles: allowed, beyond 1000 MiB
     _variant(subs, "fine")
     rubric = load_rubric(default_rubric_path())
     rubric = rubric.model_copy(update={"limits": rubric.limits.model_copy(

@@ -19,13 +19,16 @@ from conftest import minimal_scene, scene_dict
 from reference import render_reference
 
 from batchrender import api
-from batchrender.batch import FrameRecord, Worker, plan
 from batchrender.errors import LimitExceeded, SceneError
-from batchrender.gpu import Gpu
+from batchrender.gl.resources import Gpu
 from batchrender.meshes import MeshLibrary
+from batchrender.plan import plan
+from batchrender.records import FrameRecord
 from batchrender.render import Frame, SceneRenderer
 from batchrender.resolve import ResolvedScene, resolve
-from batchrender.scene import MAX_PIXELS, MAX_SIZE, parse_scene
+from batchrender.scene import parse_scene
+from batchrender.sizes import MAX_PIXELS, MAX_SIZE
+from batchrender.worker import Worker
 
 pytestmark = pytest.mark.gl
 

@@ -21,8 +21,13 @@ from typing import Any
 import pytest
 from conftest import ROOT, SCENES, minimal_scene
 
-from batchrender.batch import TIMING_FIELDS, FrameRecord, MeshLibrary, plan, run_batch
-from batchrender.executors import ProcessPool, WorkerConfig, lp_threads_for
+from batchrender.batch import run_batch
+from batchrender.executors import WorkerConfig
+from batchrender.executors.pool import ProcessPool
+from batchrender.meshes import MeshLibrary
+from batchrender.plan import plan
+from batchrender.records import TIMING_FIELDS, FrameRecord
+from batchrender.threads import lp_threads_for
 
 SIZES = ["64x48", "48x64", "96x54"]
 

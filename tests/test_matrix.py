@@ -21,7 +21,9 @@ from conftest import SCENES, minimal_scene
 
 from batchrender import cli
 from batchrender import transforms as tf
-from batchrender.batch import MeshLibrary, parse_shard, plan, run_batch, shard_of
+from batchrender.batch import run_batch
+from batchrender.meshes import MeshLibrary
+from batchrender.plan import parse_shard, plan, shard_of
 
 SHIPPED = sorted(SCENES.glob("*.json"))
 MATRIX = ["640x480", "1280x720", "1920x1080", "1080x1920", "800x800", "64x1024", "1024x64"]
@@ -86,36 +88,38 @@ def test_wrong_projections_are_caught_on_the_shipped_scenes(
     result = run_batch(SHIPPED, tmp_path / "out", gpu=gpu)  # each scene at its own sizes
     assert all(f.status == "ok" for f in result.frames)  # it renders; it is just wrong
     assert not result.ok
-    caught = {s.scene: s.check["failures"] for s in result.scenes
-              if s.check and s.check["failures"]}
+    caught = {s.scene: s.check.failures for s in result.scenes
+              if s.check and s.check.failures}
     # every scene but lecture_2 (whose one sphere fills a portrait frame's width) compares
     # bodies across all its sizes; each of them sees the deformation
     assert {"lecture_1_four_spheres", "lecture_3_models_and_shaders",
             "demo_orrery"} <= set(caught), sorted(caught)
     for fails in caught.values():
-        assert all(f["measure"] and f["tolerance"] > 0 and f["text"] for f in fails)
-        assert all(abs(f["value_a"] - f["value_b"]) > f["tolerance"] for f in fails)
+        assert all(f.measure and f.tolerance > 0 and str(f) for f in fails)
+        assert all(abs(f.value_a - f.value_b) > f.tolerance for f in fails)
 
 
 @pytest.mark.gl
 def test_correct_rendering_passes_on_the_shipped_scenes_at_every_size(gpu: Any,
                                                                        tmp_path: Path) -> None:
     result = run_batch(SHIPPED, tmp_path / "out", sizes=MATRIX, gpu=gpu)
-    assert result.ok, [f["text"] for s in result.scenes for f in (s.check or {})["failures"]]
+    assert result.ok, [str(f) for s in result.scenes for f in (s.check.failures if s.check
+                                                                 else [])]
     for s in result.scenes:
-        assert s.check is not None and s.check["status"] == "passed"
-        assert sorted(s.check["sizes"]) == sorted(MATRIX)
+        assert s.check is not None and s.check.status == "passed"
+        assert sorted(s.check.sizes) == sorted(MATRIX)
     # the centred sun is checked for roundness wherever it is whole: at 64x1024 the frame
     # is 1/16 H wide and the sun 0.15 H across
     orrery = next(s for s in result.scenes if s.scene == "demo_orrery")
-    assert set(orrery.check["roundness"]["sun"]) == set(MATRIX) - {"64x1024"}  # type: ignore[index]
+    assert orrery.check is not None
+    assert set(orrery.check.roundness["sun"]) == set(MATRIX) - {"64x1024"}
 
 
 @pytest.mark.gl
 def test_shipped_scenes_at_their_own_sizes_compare_their_bodies(gpu: Any, tmp_path: Path) -> None:
     result = run_batch(SHIPPED, tmp_path / "out", gpu=gpu)
     assert result.ok
-    compared = {s.scene: s.check["compared"] for s in result.scenes if s.check}
+    compared = {s.scene: s.check.compared for s in result.scenes if s.check}
     assert compared["lecture_1_four_spheres"] == ["east", "west", "north", "south"]
     assert len(compared["lecture_3_models_and_shaders"]) == 4
     assert {"sun", "mercury", "earth", "moon"} <= set(compared["demo_orrery"])
@@ -152,12 +156,12 @@ def test_a_scene_built_for_extreme_sizes_passes_with_every_body_compared(
         gpu: Any, tmp_path: Path) -> None:
     scene = write(tmp_path / "column.json", column_scene())
     result = run_batch([scene], tmp_path / "out", gpu=gpu)
-    assert result.ok, [f["text"] for f in result.scenes[0].check["failures"]]  # type: ignore[index]
     check = result.scenes[0].check
     assert check is not None
-    assert check["compared"] == ["ball", "box", "egg"]
-    assert set(check["roundness"]["ball"]) == set(MATRIX)
-    assert check["agreement"]["egg"]["angle"]["tolerance"] is not None  # elongated: compared
+    assert result.ok, [str(f) for f in check.failures]
+    assert check.compared == ["ball", "box", "egg"]
+    assert set(check.roundness["ball"]) == set(MATRIX)
+    assert check.agreement["egg"]["angle"]["tolerance"] is not None  # elongated: compared
 
 
 @pytest.mark.gl
@@ -167,7 +171,8 @@ def test_wrong_projections_are_caught_on_the_extreme_scene(
     scene = write(tmp_path / "column.json", column_scene())
     WRONG[wrong](monkeypatch)
     result = run_batch([scene], tmp_path / "out", gpu=gpu)
-    assert not result.ok and result.scenes[0].check["failures"]  # type: ignore[index]
+    check = result.scenes[0].check
+    assert not result.ok and check is not None and check.failures
 
 
 # ---- shards --------------------------------------------------------------------------------------

@@ -19,8 +19,9 @@ import pytest
 from conftest import ROOT, SCENES, minimal_scene
 
 from batchrender import render as render_mod
-from batchrender.batch import Task, Worker
-from batchrender.gpu import LruCache
+from batchrender.gl.lru import LruCache
+from batchrender.plan import Task
+from batchrender.worker import Worker
 
 pytestmark = pytest.mark.gl
 

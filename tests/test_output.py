@@ -7,7 +7,9 @@ IHDR fields) is checked with the standard library's zlib — independent of the 
 
 from __future__ import annotations
 
+import errno
 import io
+import os
 import struct
 import sys
 import zlib
@@ -201,12 +203,54 @@ def test_write_png_replaces_atomically(tmp_path: Path) -> None:
     assert [p.name for p in path.parent.iterdir()] == ["64x48.png"]  # no temp files left
 
 
-def test_a_failed_encode_leaves_the_old_file(tmp_path: Path) -> None:
+def test_a_write_failing_midway_leaves_the_old_file_and_no_temp(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = tmp_path / "f.png"
-    write_png(path, picture(8, 8, 3))
+    write_png(path, picture(64, 64, 3))
     before = path.read_bytes()
-    with pytest.raises(ValueError):
-        write_png(path, np.zeros((8, 8, 3), np.float64))  # type: ignore[arg-type]
+    new = picture(64, 64, 3, seed=9)
+    new_png = encode_png(new)
+    assert new_png != before
+    seen: dict[str, Any] = {}
+    real_fdopen = os.fdopen
+
+    class DiskFillsUp:
+        """The file the writer opens: half of what it is asked to write reaches the disk,
+        then the disk is full."""
+
+        def __init__(self, f: Any) -> None:
+            self.f = f
+
+        def __enter__(self) -> DiskFillsUp:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            self.f.close()
+
+        def write(self, data: bytes) -> int:
+            self.f.write(data[:len(data) // 2])
+            self.f.flush()
+            seen["written"] = os.fstat(self.f.fileno()).st_size
+            seen["asked"] = len(data)
+            seen["folder"] = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+            raise OSError(errno.ENOSPC, "No space left on device (simulated)")
+
+        def __getattr__(self, name: str) -> Any:
+            return getattr(self.f, name)
+
+    monkeypatch.setattr(os, "fdopen", lambda *a, **k: DiskFillsUp(real_fdopen(*a, **k)))
+    with pytest.raises(OSError, match="simulated"):
+        write_png(path, new)
+    monkeypatch.undo()
+    # the failure came mid-write: a temp file next to the target held the new PNG's first half
+    assert seen["asked"] == len(new_png) and seen["written"] == len(new_png) // 2 > 0
+    temps = {n: b for n, b in seen["folder"].items() if n != "f.png"}
+    assert len(temps) == 1, sorted(seen["folder"])
+    ((temp_name, partial),) = temps.items()
+    assert temp_name.startswith(".f.png.") and temp_name.endswith(".tmp")
+    assert partial == new_png[:len(new_png) // 2]
+    assert seen["folder"]["f.png"] == before  # the old file untouched while writing
+    # and after: the old file byte for byte, the temp file gone
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["f.png"]
 

@@ -39,7 +39,7 @@ def test_wheel_ships_the_shaders(tmp_path: Path) -> None:
     target = tmp_path / "site"
     with zipfile.ZipFile(wheel) as z:
         z.extractall(target)
-    code = ("import batchrender.shaders as s; d = s.shader_dir(); "
+    code = ("import batchrender.glsl as s; d = s.shader_dir(); "
             "print(d); assert d.parent.name == 'batchrender', d")
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path,
                          env={"PYTHONPATH": str(target)}, capture_output=True, text=True)

@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from batchrender.errors import ShaderError
-from batchrender.shaders import ProgramSpec, expand, shader_dir
+from batchrender.glsl import ProgramSpec, expand, shader_dir
 
 VERT = """#version 330 core
 layout(location = 0) in vec3 position;

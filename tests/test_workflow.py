@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 from conftest import ROOT, SCENES
 
-from batchrender.scene import parse_size
+from batchrender.sizes import parse_size
 
 yaml = pytest.importorskip("yaml", reason="pyyaml is in the test extra: pip install -e '.[test]'")
 

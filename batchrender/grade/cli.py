@@ -33,8 +33,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import importlib.util
 
-    from ..cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE
-    from ..errors import ContextUnavailable
+    from ..errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ContextUnavailable
     from .rubric import RubricError, default_rubric_path, load_rubric, with_limits
     from .runner import discover, grade_class
 

@@ -1,4 +1,5 @@
-"""The graders: one submission on one :class:`~batchrender.gpu.Gpu` (in its worker process).
+"""The graders: one submission on one :class:`~batchrender.gl.resources.Gpu` (in its worker
+process).
 
 :func:`preflight` turns the folder into a :class:`Submission` — the scene validated and
 resolved under the sandbox and the rubric's limits, every body's role, every program
@@ -21,13 +22,16 @@ from typing import Any
 
 import numpy as np
 
-from .. import check
 from ..errors import BatchrenderError, SceneError, ShaderError
-from ..gpu import Gpu, Program
+from ..gl.programs import Program
+from ..gl.resources import Gpu
+from ..glsl import ProgramSpec
 from ..meshes import MeshLibrary
-from ..paths import UnsafePath, resolve_inside
+from ..records import Failure
 from ..render import SceneRenderer
+from ..resolution_check import evaluate
 from ..resolve import ResolvedScene, resolve
+from ..sandbox import UnsafePath, resolve_inside
 from ..scene import (
     MAX_FILE_BYTES,
     BuiltinMesh,
@@ -36,9 +40,10 @@ from ..scene import (
     Material,
     Scene,
     parse_scene,
-    parse_size,
 )
-from ..shaders import ProgramSpec
+from ..silhouettes import Silhouette, measure
+from ..sizes import parse_size, size_key
+from ..spheres import sphere_expectations
 from . import probes
 from .results import Finding, ItemResult
 from .rubric import (
@@ -51,7 +56,7 @@ from .rubric import (
     SceneShadersItem,
 )
 
-#: what :class:`~batchrender.paths.UnsafePath` says when a path would leave the folder
+#: what :class:`~batchrender.sandbox.UnsafePath` says when a path would leave the folder
 _ESCAPES = ("must stay inside", "leads outside", "not absolute")
 THUMBNAIL_SIDE = 240
 EVIDENCE_HEIGHT = 240  #: frames of every size at one height: a body keeps its size
@@ -492,7 +497,7 @@ def grade_deform(ctx: Context, sub: Submission, item: DeformItem) -> ItemResult:
     missing_any = bool(by_vertex)
     renderer = SceneRenderer(ctx.gpu, sub.resolved)
     names = sub.resolved.node_names
-    by_size: dict[str, list[check.Silhouette]] = {}
+    by_size: dict[str, list[Silhouette]] = {}
     errors: list[str] = []
     for size in item.sizes:
         w, h = parse_size(size)
@@ -502,22 +507,22 @@ def grade_deform(ctx: Context, sub: Submission, item: DeformItem) -> ItemResult:
             errors.append(f"{size}: {ctx.text(str(e))}")
             continue
         assert frame.ids is not None
-        by_size[size] = check.measure(frame.ids, names,
-                                      round_slack=check.sphere_expectations(sub.resolved, w, h))
+        by_size[size] = measure(frame.ids, names,
+                                      round_slack=sphere_expectations(sub.resolved, w, h))
         r.images[size] = probes.to_height(np.ascontiguousarray(frame.rgb), EVIDENCE_HEIGHT)
     r.findings += [Finding("render_error", item.id, text) for text in errors]
-    result = check.evaluate(sub.scene_file, by_size)
+    result = evaluate(sub.scene_file, by_size)
     failures = result.failures
     r.measures = {"sizes": list(item.sizes), "compared": result.compared,
                   "excluded": result.excluded,
                   "failures": [f.as_dict() for f in failures[:50]],
                   "failures_total": len(failures)}
-    by_object: dict[str, list[check.Failure]] = {}
+    by_object: dict[str, list[Failure]] = {}
     for f in failures:
         by_object.setdefault(f.object, []).append(f)
     for obj, fs in by_object.items():
         worst = max(fs, key=lambda f: abs(f.value_a - f.value_b) / max(f.tolerance, 1e-12))
-        sizes = sorted({z for f in fs for z in (f.size_a, f.size_b)}, key=check.size_key)
+        sizes = sorted({z for f in fs for z in (f.size_a, f.size_b)}, key=size_key)
         r.findings.append(Finding(
             "deform", item.id,
             f"'{obj}' changes shape between sizes ({', '.join(sizes)}): {worst}; "

@@ -9,6 +9,7 @@ from the top-left corner; boxes are ``[x0, y0, x1, y1]`` inclusive.
 from __future__ import annotations
 
 import copy
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,10 +17,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..gpu import Gpu
+from ..gl.resources import Gpu
 from ..meshes import MeshLibrary
 from ..render import SceneRenderer
-from ..scene import parse_size
+from ..resolve import resolve
+from ..scene import parse_scene
+from ..sizes import parse_size
 from .rubric import MaterialVariant, Rubric, Tolerance
 
 Image = NDArray[np.uint8]
@@ -81,10 +84,9 @@ def uniform_scales(data: dict[str, Any]) -> dict[str, Any] | None:
 def render_probe(gpu: Gpu, meshes: MeshLibrary, data: dict[str, Any], base_dir: Path,
                  size: str) -> Shot:
     """Render a probe scene dict whose relative shader paths are inside ``base_dir``."""
-    from ..api import load
-
     w, h = parse_size(size)
-    resolved = load(data, base_dir=base_dir, meshes=meshes)
+    file = base_dir / "scene.json"
+    resolved = resolve(parse_scene(json.dumps(data), str(file)), file, meshes)
     frame = SceneRenderer(gpu, resolved).render(w, h, ids=True)
     assert frame.ids is not None
     return Shot(np.ascontiguousarray(frame.rgb), frame.ids >= 0)

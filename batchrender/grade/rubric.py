@@ -21,22 +21,10 @@ from typing import Annotated, Any, Literal
 from pydantic import Discriminator, Field, Tag, ValidationError
 
 from ..errors import Issue, SceneError, json_path
-from ..gpu import DEFAULT_ALIASES
-from ..scene import (
-    MISSING,
-    BuiltinMesh,
-    CustomShader,
-    Model,
-    Name,
-    RelPath,
-    Scene,
-    SizeText,
-    explained,
-    parse_size,
-    strict_json,
-    unknown_key,
-    validate_scene,
-)
+from ..glsl import DEFAULT_ALIASES
+from ..scene import BuiltinMesh, CustomShader, Name, RelPath, Scene, SizeText, validate_scene
+from ..sizes import parse_size
+from ..validation import MISSING, Model, explained, strict_json, unknown_key
 
 ROLES = ("constant", "lambert", "phong", "blinn")
 Role = Literal["constant", "lambert", "phong", "blinn"]
@@ -139,9 +127,9 @@ class SceneShadersItem(ItemBase):
 
 class DeformItem(ItemBase):
     """The student's scene rendered at every size of ``sizes``: no body's silhouette may
-    change shape between sizes (:mod:`batchrender.check`). Every vertex shader of the scene
-    must read each input of ``requires`` (by default the projection, whose aspect follows
-    the frame)."""
+    change shape between sizes (:mod:`batchrender.resolution_check`). Every vertex shader of
+    the scene must read each input of ``requires`` (by default the projection, whose aspect
+    follows the frame)."""
 
     check: Literal["no_deform"]
     sizes: tuple[SizeText, ...] = Field(("640x480", "1920x1080", "1080x1920", "800x800"),

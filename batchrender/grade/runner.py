@@ -24,6 +24,7 @@ from pathlib import Path
 
 from ..errors import ContextUnavailable
 from ..output import write_json
+from ..threads import lp_threads_for
 from . import report
 from .results import Finding, ItemResult, SubmissionResult
 from .rubric import Rubric
@@ -82,15 +83,9 @@ class Timing:
 
 
 def default_workers() -> int:
-    """Cores + 1: a worker spends part of its life starting up and waiting on the parent;
-    bench/grading.py measured 100 submissions on 2 cores in 241 s with 2 workers, 144 s
-    with 3."""
+    """Cores + 1: a worker spends part of its life starting up and waiting on the parent, so
+    one more than the cores keeps them busy (docs/performance.md, grading)."""
     return (os.cpu_count() or 1) + 1
-
-
-def _lp_threads(workers: int) -> int:
-    cores = os.cpu_count() or 1
-    return max(1, cores // max(1, workers))
 
 
 def grade_class(
@@ -109,7 +104,7 @@ def grade_class(
     n_workers = max(1, workers or default_workers())
     spawn = mp.get_context("spawn")
     limits = rubric.limits
-    pending = deque(Job(name, str(folder), rubric, limits.memory_mb, _lp_threads(n_workers))
+    pending = deque(Job(name, str(folder), rubric, limits.memory_mb, lp_threads_for(n_workers))
                     for name, folder in submissions)
     running: dict[Connection, _Run] = {}
     results: list[SubmissionResult] = []

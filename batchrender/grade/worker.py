@@ -35,13 +35,13 @@ class Job:
     folder: str
     rubric: Rubric
     memory_mb: int
-    lp_threads: int  #: llvmpipe's rasteriser threads in this worker
+    lp_threads: str  #: llvmpipe's rasteriser threads in this worker (batchrender.threads)
 
 
-def confine(memory_mb: int, lp_threads: int) -> None:
+def confine(memory_mb: int, lp_threads: str) -> None:
     """Limits and environment for a worker, applied before the context is made."""
     os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"  # no writes under ~/.cache
-    os.environ["LP_NUM_THREADS"] = str(max(0, lp_threads))
+    os.environ["LP_NUM_THREADS"] = lp_threads
     os.environ["OMP_NUM_THREADS"] = "1"  # FLIP's threads: one worker, one core's share
     limit = memory_mb * 1024 * 1024
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
@@ -54,7 +54,7 @@ def main(job: Job, conn: Connection) -> None:
     try:
         confine(job.memory_mb, job.lp_threads)
         from ..errors import ContextUnavailable
-        from ..gpu import Gpu
+        from ..gl.resources import Gpu
 
         try:
             gpu = Gpu(aliases=job.rubric.alias_table(), reversed_z=False)
@@ -77,7 +77,7 @@ def _send(conn: Connection, msg: tuple[object, ...]) -> None:
 
 def _grade(job: Job, gpu: object, conn: Connection) -> None:
     from ..errors import BatchrenderError
-    from ..gpu import Gpu
+    from ..gl.resources import Gpu
     from ..meshes import MeshLibrary
     from .graders import GRADERS, Context, needs_gl, not_run, preflight, thumbnail
     from .results import Finding

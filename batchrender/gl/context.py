@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from .errors import ContextUnavailable
+from ..errors import ContextUnavailable
 
 if TYPE_CHECKING:
     import moderngl

@@ -4,214 +4,43 @@ Scenes and meshes never hold GL handles; they are keys here. Each program is com
 per context, each mesh uploaded once; framebuffers (per kind, size, samples) and the numpy
 readback buffers (per kind and shape) are kept in least-recently-used caches bounded by
 count and bytes, large enough for a batch's working set (every size of a scene, MSAA and
-the id pass included) so that a frame never allocates — a fresh buffer is faulted in page
-by page during glReadPixels (20.8 ms instead of 1.0 ms for a 1920×1080 RGBA frame,
-bench/throughput.py) — and small enough that a long batch of many sizes keeps its memory
-flat. :meth:`Gpu.trim` releases the programs and vertex buffers no live scene uses beyond a
-bound (a batch of many submissions with their own shaders or meshes would otherwise grow).
+the id pass included) so that a frame never allocates (a fresh buffer is faulted in page
+by page during glReadPixels) and small enough that a long batch of many sizes keeps its
+memory flat. :meth:`Gpu.trim` releases the programs and vertex buffers no live scene uses
+beyond a bound (a batch of many submissions with their own shaders or meshes would
+otherwise grow).
 
 Depth: where the context allows (OpenGL 4.5, or ARB_clip_control with direct state
 access), depth is "reversed Z" — ``glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)``, a
 float32 depth buffer cleared to 0, ``GL_GREATER`` and
-:func:`~batchrender.transforms.perspective_reversed_z` — so two surfaces 1 % apart keep
-their order from near = 1e-4 to far = 1e6 (a 24-bit ``1 - near/distance`` depth loses
-them from about 20 units on: bench/hard_cases.py). Otherwise the standard 24-bit depth.
+:func:`~batchrender.transforms.perspective_reversed_z` — so surfaces 1 % apart keep their
+order from near = 1e-4 to far = 1e6 (docs/architecture.md). Otherwise the standard 24-bit
+depth.
 """
 
 from __future__ import annotations
 
 import weakref
 from collections import OrderedDict
-from collections.abc import Callable, Hashable
-from dataclasses import dataclass, field
-from typing import Any, Generic, TypeVar
+from typing import Any
 
 import moderngl
 import numpy as np
 
-from . import gl
-from .errors import ShaderError
-from .meshes import MeshData
-from .shaders import ProgramSpec, Source, compile_error, expand, shader_dir
-
-#: Canonical uniform → the names a course shader may use for it (first found wins).
-DEFAULT_ALIASES: dict[str, tuple[str, ...]] = {
-    "modelMatrix": ("modelMatrix", "model", "uModel"),
-    "viewMatrix": ("viewMatrix", "view", "uView"),
-    "projectionMatrix": ("projectionMatrix", "projectMatrix", "projection", "uProjection"),
-    "normalMatrix": ("normalMatrix", "uNormalMatrix"),
-    "cameraPosition": ("cameraPosition", "viewPosition", "eyePosition", "cameraPos", "viewPos",
-                       "eyePos"),
-    "lightPosition": ("lightPosition", "lightPos"),
-    "lightColor": ("lightColor", "lightColour"),
-    "lightAttenuation": ("lightAttenuation",),
-    "materialColor": ("materialColor", "objectColor", "color"),
-    "materialAmbient": ("materialAmbient", "ambientStrength", "ambient"),
-    "materialDiffuse": ("materialDiffuse", "diffuseStrength", "diffuse"),
-    "materialSpecular": ("materialSpecular", "specularStrength", "specular"),
-    "materialShininess": ("materialShininess", "shininess"),
-    "objectId": ("objectId",),
-    "lightCount": ("lightCount",),  # int: lights in use (the all-effects program's loop bound)
-    "specularModel": ("specularModel",),  # int: 0 none, 1 phong, 2 blinn (SPECULAR == 3)
-    "unlitMaterial": ("unlitMaterial",),  # int: 1 for a constant material (all-effects)
-}
-
-GL_LOWER_LEFT = 0x8CA1
-GL_ZERO_TO_ONE = 0x935F
-GL_NEGATIVE_ONE_TO_ONE = 0x935E
-GL_CLIP_DEPTH_MODE = 0x935D
-GL_DEPTH_COMPONENT32F = 0x8CAC
-GL_COLOR_BUFFER_BIT = 0x4000
-GL_NEAREST = 0x2600
-
-
-class _DepthControl:
-    """The GL 4.5 entry points moderngl does not wrap — for reversed Z ``glClipControl`` and
-    ``glNamedRenderbufferStorageMultisample``; ``glBlitNamedFramebuffer`` for an MSAA resolve
-    of the colour alone — loaded through ``eglGetProcAddress`` (the context is EGL's,
-    :mod:`batchrender.gl`). They act on the context current on this thread, which is the
-    one context of this process."""
-
-    def __init__(self, ctx: moderngl.Context) -> None:
-        import ctypes
-
-        exts = ctx.extensions
-        if ctx.version_code < 450 and not {"GL_ARB_clip_control",
-                                           "GL_ARB_direct_state_access"} <= exts:
-            raise OSError("needs OpenGL 4.5 or GL_ARB_clip_control + direct state access")
-        try:  # the usual soname first: find_library runs ldconfig in a subprocess
-            egl = ctypes.CDLL("libEGL.so.1")
-        except OSError:
-            import ctypes.util
-
-            egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
-        get = egl.eglGetProcAddress
-        get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
-        u, i = ctypes.c_uint, ctypes.c_int
-
-        def load(name: str, *args: Any) -> Any:
-            addr = get(name.encode())
-            if not addr:
-                raise OSError(f"{name} is not available")
-            return ctypes.CFUNCTYPE(None, *args)(addr)
-
-        self._clip_control = load("glClipControl", u, u)
-        self._storage = load("glNamedRenderbufferStorageMultisample", u, i, u, i, i)
-        self._get_integer = load("glGetIntegerv", u, ctypes.POINTER(i))
-        self._blit = load("glBlitNamedFramebuffer", u, u, i, i, i, i, i, i, i, i, u, u)
-        self._int = i
-
-    def set(self, reversed_z: bool) -> bool:
-        """Clip depth [0, 1] (reversed Z) or OpenGL's default [-1, 1]; True when the driver
-        reports the mode asked for."""
-        import ctypes
-
-        want = GL_ZERO_TO_ONE if reversed_z else GL_NEGATIVE_ONE_TO_ONE
-        self._clip_control(GL_LOWER_LEFT, want)
-        mode = self._int(0)
-        self._get_integer(GL_CLIP_DEPTH_MODE, ctypes.byref(mode))
-        return mode.value == want
-
-    def float_depth(self, rb: moderngl.Renderbuffer, width: int, height: int,
-                    samples: int) -> None:
-        """Re-specify a depth renderbuffer's storage as 32-bit float (same size, samples)."""
-        self._storage(int(rb.glo), samples, GL_DEPTH_COMPONENT32F, width, height)
-
-    def resolve_color(self, dst: moderngl.Framebuffer, src: moderngl.Framebuffer,
-                      width: int, height: int) -> None:
-        """Resolve ``src``'s samples into ``dst``: the colour only (moderngl's
-        ``copy_framebuffer`` resolves the depth too, which a frame never reads: 16.5 →
-        12.2 ms at 1920×1080 with 4 samples on llvmpipe; the same pixels)."""
-        self._blit(int(src.glo), int(dst.glo), 0, 0, width, height, 0, 0, width, height,
-                   GL_COLOR_BUFFER_BIT, GL_NEAREST)
-
-
-@dataclass(eq=False)
-class Program:
-    """A linked program and how to feed it: the attribute names at locations 0 and 1, and
-    the uniform name each canonical input maps to (absent ones are simply not set)."""
-
-    spec: ProgramSpec
-    glo: moderngl.Program
-    attributes: tuple[str | None, str | None]
-    uniforms: dict[str, moderngl.Uniform]
-    sources: tuple[Source, ...] = field(default=())
-    #: whose scene uniforms (lights, camera) the program holds now: programs are shared by
-    #: every scene using the variant, so a renderer re-uploads when it is not the owner
-    owner: object | None = field(default=None, repr=False)
-
-    def set(self, canonical: str, data: bytes) -> None:
-        """Write ``data`` (float32 or int32 bytes) to the uniform, truncated to its declared
-        size, or zero-padded when an array holds more elements than given."""
-        u = self.uniforms.get(canonical)
-        if u is not None:
-            nbytes = _uniform_bytes(u)
-            u.write(data[:nbytes] if len(data) > nbytes else data.ljust(nbytes, b"\0"))
-
-    def has(self, canonical: str) -> bool:
-        return canonical in self.uniforms
-
-
-_FLOAT_SIZES = {"f": 4, "i": 4, "I": 4, "d": 8, "?": 4}
-
-V = TypeVar("V")
-
-
-class LruCache(Generic[V]):
-    """Entries by key, least recently used first out, bounded by ``count`` entries and
-    ``nbytes`` bytes (each entry's size given when it is put); the entry just put is always
-    kept, however large. ``release`` is called on every entry that leaves."""
-
-    def __init__(self, count: int, nbytes: int, release: Callable[[V], None]) -> None:
-        self.count, self.nbytes, self._release = count, nbytes, release
-        self._entries: OrderedDict[Hashable, tuple[V, int]] = OrderedDict()
-        self.bytes = 0  #: the entries' total size
-
-    def get(self, key: Hashable) -> V | None:
-        hit = self._entries.get(key)
-        if hit is None:
-            return None
-        self._entries.move_to_end(key)
-        return hit[0]
-
-    def put(self, key: Hashable, value: V, size: int) -> V:
-        self.pop(key)
-        self._entries[key] = (value, size)
-        self.bytes += size
-        while len(self._entries) > 1 and (len(self._entries) > self.count
-                                          or self.bytes > self.nbytes):
-            self.pop(next(iter(self._entries)))
-        return value
-
-    def pop(self, key: Hashable) -> None:
-        hit = self._entries.pop(key, None)
-        if hit is not None:
-            self.bytes -= hit[1]
-            self._release(hit[0])
-
-    def clear(self) -> None:
-        while self._entries:
-            self.pop(next(iter(self._entries)))
-
-    def __len__(self) -> int:
-        return len(self._entries)
-
-    def keys(self) -> list[Hashable]:
-        """Least recently used first."""
-        return list(self._entries)
-
-
-
-def _uniform_bytes(u: moderngl.Uniform) -> int:
-    # dimension: components per element (mat4 = 16); array_length: elements
-    return int(u.dimension) * 4 * max(int(u.array_length), 1)
+from ..errors import ShaderError
+from ..glsl import DEFAULT_ALIASES, ProgramSpec
+from ..meshes import MeshData
+from . import context
+from .calls import DirectCalls
+from .lru import LruCache
+from .programs import Program, build_program
 
 
 class Gpu:
     """Everything GL for one context. Create one per process (or worker) and reuse it."""
 
-    #: framebuffers and readback buffers kept: a scene at five sizes with MSAA and the id pass
-    #: uses 15 framebuffers (≈ 280 MB at the benchmark's sizes) and 10 buffers (≈ 37 MB)
+    #: framebuffers and readback buffers kept: enough for a scene at five sizes with MSAA
+    #: and the id pass (15 framebuffers, 10 buffers)
     FRAMEBUFFERS_KEPT = 24
     FRAMEBUFFER_BYTES = 512 << 20
     BUFFERS_KEPT = 16
@@ -227,11 +56,11 @@ class Gpu:
                  reversed_z: bool | None = None) -> None:
         """``reversed_z``: None = whenever the context supports it (see the module
         docstring); False = the standard 24-bit depth (benchmarks and tests compare)."""
-        self.ctx = ctx or gl.create_context()
+        self.ctx = ctx or context.create_context()
         self.activate()  # a context passed in may not be the current one
-        self.info = gl.info(self.ctx)
+        self.info = context.info(self.ctx)
         try:
-            self._control: _DepthControl | None = _DepthControl(self.ctx)
+            self._control: DirectCalls | None = DirectCalls(self.ctx)
         except OSError:
             self._control = None
         #: near → depth 1, far → 0 in a float32 buffer; the renderer clears and tests to match
@@ -281,45 +110,9 @@ class Gpu:
         return hit
 
     def _build(self, spec: ProgramSpec, fragment_override: str | None) -> Program:
-        root = spec.root or spec.vertex.parent
-        vs = expand(spec.vertex, spec.defines, root)
-        frag = shader_dir() / fragment_override if fragment_override else spec.fragment
-        fs = expand(frag, spec.defines, shader_dir() if fragment_override else root)
-        try:
-            glo = self.ctx.program(vertex_shader=vs.text, fragment_shader=fs.text)
-        except moderngl.Error as e:
-            msg = str(e)
-            stage_src = vs if "vertex_shader" in msg else fs if "fragment_shader" in msg else None
-            stage = "linking" if "Linker" in msg else "compiling"
-            raise compile_error(stage, msg, stage_src, spec) from None
-        attrs: dict[int, str] = {}
-        uniforms_by_name: dict[str, moderngl.Uniform] = {}
-        for name in glo:
-            member = glo[name]
-            if isinstance(member, moderngl.Attribute):
-                attrs[int(member.location)] = name
-            elif isinstance(member, moderngl.Uniform):
-                uniforms_by_name[name.removesuffix("[0]")] = member
-        # attributes by location (0 position, 1 normal); by name first when the alias table
-        # lists "position"/"normal" (the grader's, for shaders without layout qualifiers)
-        present = set(attrs.values())
-        pos = next((n for n in self.aliases.get("position", ()) if n in present), None)
-        nrm = next((n for n in self.aliases.get("normal", ()) if n in present and n != pos), None)
-        pos = pos if pos is not None else (attrs.get(0) if attrs.get(0) != nrm else None)
-        nrm = nrm if nrm is not None else (attrs.get(1) if attrs.get(1) != pos else None)
-        unknown = sorted(loc for loc, n in attrs.items() if n not in (pos, nrm))
-        if unknown:
-            raise ShaderError(f"{spec.vertex}: inputs at locations {unknown}; only 0 (position) "
-                              "and 1 (normal) are provided")
-        uniforms = {}
-        for canonical, names in self.aliases.items():
-            if canonical in ("position", "normal"):
-                continue  # attributes, bound above
-            found = next((n for n in names if n in uniforms_by_name), None)
-            if found is not None:
-                uniforms[canonical] = uniforms_by_name[found]
+        program = build_program(self.ctx, spec, fragment_override, self.aliases)
         self.compiled.append(spec.label + (f" ({fragment_override})" if fragment_override else ""))
-        return Program(spec, glo, (pos, nrm), uniforms, (vs, fs))
+        return program
 
     # ---- meshes -----------------------------------------------------------------------------
     def vertex_array(self, mesh: MeshData, program: Program) -> moderngl.VertexArray:

@@ -1,9 +1,12 @@
-"""GLSL sources: find them, inject defines, resolve includes, map errors back to files.
+"""GLSL programs as descriptions and sources: what a program is built from
+(:class:`ProgramSpec`), the uniform names a shader may use for each input (the alias
+table), and its sources — found, with defines injected, includes resolved and compile
+errors mapped back to their files.
 
 The built-in shaders live in the repository's ``shaders/`` (shipped inside the wheel as
 ``batchrender/shaders``). A program is named by a :class:`ProgramSpec` — two files and the
 ``#define``s of the effects its scene uses — and compiled once per context
-(:mod:`batchrender.gpu`).
+(:mod:`batchrender.gl.resources`).
 
 Line numbers survive: the defines go after ``#version`` followed by ``#line 2 0``, and an
 ``#include "x.glsl"`` becomes ``#line k·LINE_BASE+1 k`` + the file + ``#line n 0``, so the
@@ -20,7 +23,7 @@ from functools import cache
 from pathlib import Path
 
 from .errors import ShaderError
-from .paths import UnsafePath, resolve_inside
+from .sandbox import UnsafePath, resolve_inside
 
 _INCLUDE = re.compile(r'^[ \t]*#[ \t]*include[ \t]+"([^"]+)"[ \t]*$')
 _VERSION = re.compile(r"^[ \t]*#[ \t]*version\b")
@@ -28,6 +31,28 @@ MAX_SOURCE_BYTES = 1024 * 1024
 MAX_INCLUDES = 16
 #: included file k starts at line k·LINE_BASE + 1 (more lines than a MAX_SOURCE_BYTES file has)
 LINE_BASE = 10_000_000
+
+#: Canonical uniform → the names a course shader may use for it (first found wins).
+DEFAULT_ALIASES: dict[str, tuple[str, ...]] = {
+    "modelMatrix": ("modelMatrix", "model", "uModel"),
+    "viewMatrix": ("viewMatrix", "view", "uView"),
+    "projectionMatrix": ("projectionMatrix", "projectMatrix", "projection", "uProjection"),
+    "normalMatrix": ("normalMatrix", "uNormalMatrix"),
+    "cameraPosition": ("cameraPosition", "viewPosition", "eyePosition", "cameraPos", "viewPos",
+                       "eyePos"),
+    "lightPosition": ("lightPosition", "lightPos"),
+    "lightColor": ("lightColor", "lightColour"),
+    "lightAttenuation": ("lightAttenuation",),
+    "materialColor": ("materialColor", "objectColor", "color"),
+    "materialAmbient": ("materialAmbient", "ambientStrength", "ambient"),
+    "materialDiffuse": ("materialDiffuse", "diffuseStrength", "diffuse"),
+    "materialSpecular": ("materialSpecular", "specularStrength", "specular"),
+    "materialShininess": ("materialShininess", "shininess"),
+    "objectId": ("objectId",),
+    "lightCount": ("lightCount",),  # int: lights in use (the all-effects program's loop bound)
+    "specularModel": ("specularModel",),  # int: 0 none, 1 phong, 2 blinn (SPECULAR == 3)
+    "unlitMaterial": ("unlitMaterial",),  # int: 1 for a constant material (all-effects)
+}
 
 
 @cache

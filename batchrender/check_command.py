@@ -1,0 +1,53 @@
+"""``batchrender check OUT``: gather the frames and measures under OUT (from any number of
+runs, shards or CI jobs), run the resolution check, rewrite OUT/report.json and
+OUT/index.html."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE
+from .outdir import gather
+from .publish import publish
+from .records import BatchResult
+from .resolution_check import check_scenes
+from .terminal import summary_lines
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.description = ("Gather the frames and measures under OUT (from any number of "
+                          "runs or CI jobs), run the cross-size checks, rewrite OUT/report.json "
+                          "and OUT/index.html.")
+    parser.add_argument("out", type=Path, metavar="OUT", help="the output folder to gather")
+    parser.add_argument("--junit", type=Path, metavar="FILE",
+                        help="also write JUnit XML: one test case per scene × size × check")
+    parser.add_argument("-q", "--quiet", action="store_true", help="only the table")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Exit 0 when every frame rendered and every check passed, 1 otherwise, 2 when OUT
+    holds no frames."""
+    out: Path = args.out
+    if not out.is_dir():
+        print(f"batchrender check: no such folder: {out}", file=sys.stderr)
+        return EXIT_USAGE
+    scenes = gather(out)
+    if not scenes:
+        print(f"batchrender check: no scene folders with frame records in {out}",
+              file=sys.stderr)
+        return EXIT_USAGE
+    check_scenes(scenes)
+    renderers = sorted({f.gl_renderer for s in scenes for f in s.frames if f.gl_renderer})
+    result = BatchResult(scenes, {"gathered_from": str(out), "renderers": renderers}, out)
+    publish(result, args.junit)
+    s = result.summary()
+    lines = summary_lines(scenes)
+    if args.quiet:
+        lines = lines[-1:]
+    else:
+        lines.insert(0, f"gathered {s['frames']} frames of {s['scenes']} scenes from {out}; "
+                        f"report: {out / 'report.json'}, page: {out / 'index.html'}")
+    print("\n".join(lines))
+    return EXIT_OK if result.ok else EXIT_FAILED

@@ -1,0 +1,80 @@
+"""The OpenGL 4.5 entry points moderngl does not wrap, loaded through EGL.
+
+Reversed-Z depth needs ``glClipControl`` and float32 depth renderbuffers
+(``glNamedRenderbufferStorageMultisample``); an MSAA resolve of the colour alone needs
+``glBlitNamedFramebuffer``. Why reversed Z: docs/architecture.md.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import moderngl
+
+GL_LOWER_LEFT = 0x8CA1
+GL_ZERO_TO_ONE = 0x935F
+GL_NEGATIVE_ONE_TO_ONE = 0x935E
+GL_CLIP_DEPTH_MODE = 0x935D
+GL_DEPTH_COMPONENT32F = 0x8CAC
+GL_COLOR_BUFFER_BIT = 0x4000
+GL_NEAREST = 0x2600
+
+
+class DirectCalls:
+    """The GL 4.5 entry points moderngl does not wrap — for reversed Z ``glClipControl`` and
+    ``glNamedRenderbufferStorageMultisample``; ``glBlitNamedFramebuffer`` for an MSAA resolve
+    of the colour alone — loaded through ``eglGetProcAddress`` (the context is EGL's,
+    :mod:`batchrender.gl.context`). They act on the context current on this thread, which is the
+    one context of this process."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        import ctypes
+
+        exts = ctx.extensions
+        if ctx.version_code < 450 and not {"GL_ARB_clip_control",
+                                           "GL_ARB_direct_state_access"} <= exts:
+            raise OSError("needs OpenGL 4.5 or GL_ARB_clip_control + direct state access")
+        try:  # the usual soname first: find_library runs ldconfig in a subprocess
+            egl = ctypes.CDLL("libEGL.so.1")
+        except OSError:
+            import ctypes.util
+
+            egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
+        get = egl.eglGetProcAddress
+        get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+        u, i = ctypes.c_uint, ctypes.c_int
+
+        def load(name: str, *args: Any) -> Any:
+            addr = get(name.encode())
+            if not addr:
+                raise OSError(f"{name} is not available")
+            return ctypes.CFUNCTYPE(None, *args)(addr)
+
+        self._clip_control = load("glClipControl", u, u)
+        self._storage = load("glNamedRenderbufferStorageMultisample", u, i, u, i, i)
+        self._get_integer = load("glGetIntegerv", u, ctypes.POINTER(i))
+        self._blit = load("glBlitNamedFramebuffer", u, u, i, i, i, i, i, i, i, i, u, u)
+        self._int = i
+
+    def set(self, reversed_z: bool) -> bool:
+        """Clip depth [0, 1] (reversed Z) or OpenGL's default [-1, 1]; True when the driver
+        reports the mode asked for."""
+        import ctypes
+
+        want = GL_ZERO_TO_ONE if reversed_z else GL_NEGATIVE_ONE_TO_ONE
+        self._clip_control(GL_LOWER_LEFT, want)
+        mode = self._int(0)
+        self._get_integer(GL_CLIP_DEPTH_MODE, ctypes.byref(mode))
+        return mode.value == want
+
+    def float_depth(self, rb: moderngl.Renderbuffer, width: int, height: int,
+                    samples: int) -> None:
+        """Re-specify a depth renderbuffer's storage as 32-bit float (same size, samples)."""
+        self._storage(int(rb.glo), samples, GL_DEPTH_COMPONENT32F, width, height)
+
+    def resolve_color(self, dst: moderngl.Framebuffer, src: moderngl.Framebuffer,
+                      width: int, height: int) -> None:
+        """Resolve ``src``'s samples into ``dst``: the colour only (moderngl's
+        ``copy_framebuffer`` resolves the depth too, which a frame never reads)."""
+        self._blit(int(src.glo), int(dst.glo), 0, 0, width, height, 0, 0, width, height,
+                   GL_COLOR_BUFFER_BIT, GL_NEAREST)

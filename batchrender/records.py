@@ -1,0 +1,233 @@
+"""Records: what a run did, per frame, per scene and for the whole batch.
+
+Typed all the way through: a frame's silhouettes are :class:`Silhouette` values, a scene's
+resolution check a :class:`SceneCheck`. They become JSON only at the file boundary
+(:meth:`FrameRecord.as_dict`, :meth:`SceneRecord.as_dict`, :meth:`BatchResult.as_dict`,
+and :mod:`batchrender.outdir`, which writes and reads them). Everything that reports reads
+these and never the runner.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .silhouettes import Silhouette
+
+#: the check for sphere outlines (one size), beside the cross-size measures
+ROUNDNESS = "roundness"
+
+
+@dataclass
+class FrameRecord:
+    """One (scene, size): what happened and what it cost. Written as ``<W>x<H>.json``."""
+
+    scene: str
+    size: str
+    status: str = "pending"  #: "ok" | "failed"
+    error: str | None = None
+    png: str | None = None  #: relative to the output folder
+    render_ms: float | None = None  #: draw, including MSAA resolve and glFinish
+    readback_ms: float | None = None  #: glReadPixels (+ supersample filter)
+    write_ms: float | None = None  #: PNG encode + atomic write
+    samples: int = 0  #: MSAA samples used
+    supersample: int = 1
+    gl_renderer: str | None = None
+    measure_ms: float | None = None  #: id pass + silhouette measures (None: --no-check)
+    #: every visible object's silhouette, or None (rendered with --no-check)
+    silhouettes: list[Silhouette] | None = None
+    png_encoder: str | None = None  #: batchrender.output.png_encoder() where it was written
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> FrameRecord:
+        """Inverse of :meth:`as_dict`; keys it does not know are ignored (TypeError or
+        ValueError for a record it cannot read)."""
+        known = {f.name for f in fields(cls)}
+        rec = cls(**{k: v for k, v in d.items() if k in known and k != "silhouettes"})
+        sils = d.get("silhouettes")
+        if sils is not None:
+            rec.silhouettes = [Silhouette.from_dict(s) for s in sils]
+        return rec
+
+
+#: the FrameRecord fields that are measured durations: they differ between two runs of the
+#: same batch, everything else is the same (tests compare runs without them)
+TIMING_FIELDS = ("render_ms", "readback_ms", "write_ms", "measure_ms")
+
+
+@dataclass(frozen=True)
+class Failure:
+    """A failed check. Cross-size: ``measure`` differs between ``size_a`` and ``size_b`` by
+    more than ``tolerance``. Roundness (``measure == "roundness"``, one size): ``value_a`` is
+    major / minor, ``value_b`` the expected 1."""
+
+    scene: str
+    object: str
+    size_a: str
+    size_b: str
+    measure: str
+    value_a: float
+    value_b: float
+    tolerance: float
+
+    def __str__(self) -> str:
+        d = abs(self.value_a - self.value_b)
+        if self.measure == ROUNDNESS:
+            return (f"{self.scene}: {self.object} at {self.size_a}: not round: axis ratio "
+                    f"{self.value_a:.4f} vs {self.value_b:g}, |Δ| {d:.3g} > tolerance "
+                    f"{self.tolerance:.3g} (a sphere centred in view)")
+        unit, note = ("°", "") if self.measure == "angle" else ("", " (units of H)")
+        return (f"{self.scene}: {self.object}: {self.measure} {self.size_a} = "
+                f"{self.value_a:.5g}{unit} vs {self.size_b} = {self.value_b:.5g}{unit}, "
+                f"|Δ| {d:.3g}{unit} > tolerance {self.tolerance:.3g}{unit}{note}")
+
+    @property
+    def severity(self) -> float:
+        """|Δ| in units of the tolerance (> 1 for every failure)."""
+        d = abs(self.value_a - self.value_b)
+        return d / self.tolerance if self.tolerance > 0 else math.inf
+
+    def as_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "text": str(self)}
+
+
+@dataclass
+class SceneCheck:
+    """Everything the check found for one scene, as kept in the report."""
+
+    scene: str
+    sizes: list[str]  #: sizes with measures, in size order
+    compared: list[str] = field(default_factory=list)  #: objects inside at every size
+    excluded: dict[str, str] = field(default_factory=dict)  #: object → why not compared
+    #: object → measure → the worst pair: {"sizes", "values", "difference", "tolerance", "ok"}
+    agreement: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+    #: object → size → {"ratio", "tolerance", "ok"}
+    roundness: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+    failures: list[Failure] = field(default_factory=list)
+    unmeasured: dict[str, str] = field(default_factory=dict)  #: size → why it has no measures
+    note: str = ""  #: why nothing could be compared, when so
+
+    @property
+    def status(self) -> str:
+        if self.failures:
+            return "failed"
+        return "passed" if self.compared or self.roundness else "vacuous"
+
+    def failed_at(self, size: str) -> list[Failure]:
+        return [f for f in self.failures if size in (f.size_a, f.size_b)]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"status": self.status, "sizes": self.sizes, "compared": self.compared,
+                "excluded": self.excluded, "agreement": self.agreement,
+                "roundness": self.roundness, "unmeasured": self.unmeasured, "note": self.note,
+                "failures": [f.as_dict() for f in self.failures]}
+
+    @classmethod
+    def from_dict(cls, scene: str, d: Mapping[str, Any]) -> SceneCheck:
+        """Inverse of :meth:`as_dict`."""
+        fails = [Failure(**{k: v for k, v in f.items() if k != "text"})
+                 for f in d.get("failures", [])]
+        return cls(scene, list(d.get("sizes", [])), list(d.get("compared", [])),
+                   dict(d.get("excluded", {})), dict(d.get("agreement", {})),
+                   dict(d.get("roundness", {})), fails, dict(d.get("unmeasured", {})),
+                   str(d.get("note", "")))
+
+
+@dataclass
+class SceneRecord:
+    """One scene file. Written as ``out/<scene>/scene.json`` (without its frames and check)
+    before its frames are rendered."""
+
+    scene: str  #: output folder name
+    file: str
+    status: str = "pending"  #: "ok" | "failed"
+    error: str | None = None
+    sizes: list[str] = field(default_factory=list)
+    effects: dict[str, Any] = field(default_factory=dict)
+    programs: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    frames: list[FrameRecord] = field(default_factory=list)
+    check: SceneCheck | None = None  #: the resolution check, once run
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(replace(self, frames=[], check=None))
+        d["frames"] = [f.as_dict() for f in self.frames]
+        d["check"] = self.check.as_dict() if self.check is not None else None
+        return d
+
+    def meta_dict(self) -> dict[str, Any]:
+        """What ``scene.json`` holds: the record without its frames and check."""
+        return {k: v for k, v in asdict(replace(self, frames=[], check=None)).items()
+                if k not in ("frames", "check")}
+
+    @classmethod
+    def from_meta(cls, d: Mapping[str, Any]) -> SceneRecord:
+        """Inverse of :meth:`meta_dict` (TypeError or ValueError for one it cannot read)."""
+        known = {f.name for f in fields(cls)} - {"frames", "check"}
+        return cls(**{k: v for k, v in d.items() if k in known})
+
+
+@dataclass
+class BatchResult:
+    scenes: list[SceneRecord]
+    gl: dict[str, object]
+    out_dir: Path
+    #: how the batch ran: executor, jobs, scheduler, PNG encoder and level, check on/off
+    run: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def frames(self) -> list[FrameRecord]:
+        return [f for s in self.scenes for f in s.frames]
+
+    @property
+    def ok(self) -> bool:
+        """Every scene rendered at every size, and no resolution check failed."""
+        return all(s.status == "ok" and (s.check is None or s.check.status != "failed")
+                   for s in self.scenes)
+
+    def summary(self) -> dict[str, int]:
+        frames = self.frames
+        checked = [s.check for s in self.scenes if s.check is not None]
+        return {
+            "scenes": len(self.scenes),
+            "scenes_failed": sum(s.status != "ok" for s in self.scenes),
+            "frames": len(frames),
+            "frames_ok": sum(f.status == "ok" for f in frames),
+            "frames_failed": sum(f.status != "ok" for f in frames),
+            "scenes_checked": len(checked),
+            "checks_failed": sum(len(c.failures) for c in checked),
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"batchrender": __version__, "gl": self.gl, "run": self.run,
+                "summary": self.summary(), "scenes": [s.as_dict() for s in self.scenes]}
+
+
+def checks_of(scenes: Iterable[SceneRecord]) -> dict[str, SceneCheck]:
+    """The checks the records hold, by scene."""
+    return {rec.scene: rec.check for rec in scenes if rec.check is not None}
+
+
+def settle(rec: SceneRecord) -> None:
+    """A loaded scene fails when any of its frames failed; its error then says which."""
+    failed = [f for f in rec.frames if f.status != "ok"]
+    if failed and rec.status == "ok":
+        rec.status = "failed"
+        errors = dict.fromkeys(f.error or "" for f in failed)
+        rec.error = "\n".join(errors) if len(errors) == 1 else (
+            f"{len(failed)} of {len(rec.frames)} sizes failed: " + "; ".join(
+                f"{f.size}: {first_line(f.error or '')}" for f in failed))
+
+
+def first_line(text: str) -> str:
+    """The first line of ``text``, and how many more there are."""
+    lines = text.splitlines()
+    return lines[0] + (f" (+{len(lines) - 1} more lines)" if len(lines) > 1 else "") if lines \
+        else text

@@ -1,0 +1,58 @@
+"""Frame sizes: the one grammar of ``"WxH"`` (``640x480``) and the frame limits.
+
+A size is written ``<width>x<height>``: decimal, no sign, no leading zero, at most five
+digits a side. Scenes, ``--size``, frame-record file names and reports all use it.
+"""
+
+from __future__ import annotations
+
+import re
+
+MAX_SIZE = 16384  #: pixels per side (the context may allow less; checked before rendering)
+MAX_PIXELS = 64 * 1024 * 1024  #: per frame, after supersampling
+
+SIZE_PATTERN = r"^([1-9][0-9]{0,4})x([1-9][0-9]{0,4})$"
+_SIZE = re.compile(SIZE_PATTERN)
+
+
+def split_size(text: str) -> tuple[int, int]:
+    """``"640x480"`` → ``(640, 480)`` by the grammar alone (no limits); ValueError else."""
+    m = _SIZE.match(text.strip())
+    if not m:
+        raise ValueError(f"expected WIDTHxHEIGHT such as 640x480, got {text!r}")
+    return int(m.group(1)), int(m.group(2))
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"640x480"`` → ``(640, 480)`` within the frame limits; ValueError with what was
+    expected."""
+    w, h = split_size(text)
+    if w > MAX_SIZE or h > MAX_SIZE:
+        raise ValueError(f"{text}: each side must be at most {MAX_SIZE}")
+    if w * h > MAX_PIXELS:
+        raise ValueError(f"{text}: at most {MAX_PIXELS} pixels a frame")
+    return w, h
+
+
+def size_text(width: int, height: int) -> str:
+    """``(640, 480)`` → ``"640x480"``."""
+    return f"{width}x{height}"
+
+
+def is_size(text: str) -> bool:
+    """Whether ``text`` is written in the size grammar (no limits)."""
+    return _SIZE.match(text) is not None
+
+
+def frame_height(size: str) -> int:
+    """``"640x480"`` → 480."""
+    return split_size(size)[1]
+
+
+def size_key(size: str) -> tuple[int, int]:
+    """Sort order of sizes: by pixel count, then width; a malformed size sorts first."""
+    try:
+        w, h = split_size(size)
+    except ValueError:
+        return (0, 0)
+    return (w * h, w)

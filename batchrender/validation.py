@@ -1,0 +1,144 @@
+"""Validation shared by scenes and rubrics: the strict JSON reader, and pydantic's errors
+worded as ``json.path: what was expected``.
+
+:func:`strict_json` refuses what Python's json module would accept and a scene must not
+hold: duplicate keys, ``NaN``, ``Infinity`` and numbers that overflow a double — each named
+by its JSON path. :class:`Model` is the base of every validated document (unknown keys
+refused with a suggestion, models frozen); :func:`unknown_key` and :func:`explained` word
+its ``extra_forbidden`` errors.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+from functools import cache
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, ValidationInfo, model_validator
+
+from .errors import Issue, json_path
+
+MISSING = "missing (required)"
+
+
+class Model(BaseModel):
+    """Base: unknown keys are refused with a suggestion, models are immutable.
+
+    An unknown key is pydantic's own ``extra_forbidden`` error, so it is reported together
+    with every other problem of the document; :func:`unknown_key` words it. For that, each
+    JSON object notes, in the validation context, which keys it could have had."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _note_keys(cls, data: Any, info: ValidationInfo) -> Any:
+        if isinstance(data, dict) and isinstance(info.context, dict):
+            info.context.setdefault(KNOWN_KEYS, {})[id(data)] = _keys_of(cls)
+        return data
+
+
+@cache
+def _keys_of(model: type[BaseModel]) -> tuple[str, ...]:
+    """The JSON keys ``model`` accepts, sorted (worked out once per model class)."""
+    return tuple(sorted(f.alias or n for n, f in model.model_fields.items()))
+
+
+#: the validation context's entry: id(JSON object) → the keys its model accepts
+KNOWN_KEYS = "known_keys"
+
+
+def unknown_key(loc: tuple[int | str, ...], data: Any,
+                context: dict[str, Any]) -> tuple[Issue, str | None]:
+    """The issue for an ``extra_forbidden`` error at ``loc`` (cleaned to JSON keys and
+    indices): on the object that holds the key, with the closest known key and the list;
+    and the JSON path of that closest key, whose "missing" the typo already explains."""
+    *parent, key = loc
+    node = data
+    for part in parent:
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            node = None
+            break
+    at = json_path(tuple(parent))
+    known: tuple[str, ...] | None = context.get(KNOWN_KEYS, {}).get(id(node))
+    if known is None:
+        return Issue(at, f"unknown key {str(key)!r}"), None
+    close = difflib.get_close_matches(str(key), known, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    meant = json_path((*parent, close[0])) if close else None
+    return Issue(at, f"unknown key {str(key)!r}{hint}; expected keys: {', '.join(known)}"), meant
+
+
+def explained(issues: list[Issue], meant: set[str | None]) -> list[Issue]:
+    """``issues`` without the "missing" of a key that an unknown key's typo stands for."""
+    return [i for i in issues if not (i.path in meant and i.message == MISSING)]
+
+
+class _NonFinite:
+    """Stands in for ``NaN``, ``Infinity`` or an overflowing literal while parsing, so that
+    the error can name its JSON path (found by :func:`_non_finite` afterwards)."""
+
+    def __init__(self, message: str) -> None:
+        self.message = message
+
+
+def _reject_constant(name: str) -> _NonFinite:
+    return _NonFinite(f"{name} is not valid JSON (numbers must be finite)")
+
+
+def _finite_float(text: str) -> float | _NonFinite:
+    v = float(text)
+    if not math.isfinite(v):
+        return _NonFinite(f"number {text} is out of range (not a finite double)")
+    return v
+
+
+def _non_finite(data: Any) -> list[Issue]:
+    """Every :class:`_NonFinite` in parsed JSON, with its JSON path (iterative: any depth)."""
+    found: list[Issue] = []
+    stack: list[tuple[tuple[int | str, ...], Any]] = [((), data)]
+    while stack:
+        loc, v = stack.pop()
+        if isinstance(v, _NonFinite):
+            found.append(Issue(json_path(loc), v.message))
+        elif isinstance(v, dict):
+            stack.extend(((*loc, k), x) for k, x in reversed(v.items()))
+        elif isinstance(v, list):
+            stack.extend(((*loc, i), x) for i, x in reversed(list(enumerate(v))))
+    return found
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"duplicate key {k!r}")
+        out[k] = v
+    return out
+
+
+def strict_json(text: str | bytes) -> tuple[Any, list[Issue]]:
+    """JSON as scenes and rubrics are read: a duplicate key raises ``ValueError`` (bad syntax
+    ``json.JSONDecodeError``); each ``NaN``, ``Infinity`` or overflowing number comes back as
+    an :class:`Issue` with its JSON path, which Python's json module would accept."""
+    data = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
+                      object_pairs_hook=_no_duplicates)
+    return data, _non_finite(data)
+
+
+def dedupe(issues: list[Issue]) -> list[Issue]:
+    seen: set[tuple[str, str]] = set()
+    out = []
+    for i in issues:
+        if (i.path, i.message) not in seen:
+            seen.add((i.path, i.message))
+            out.append(i)
+    return out
+
+
+def jsonable(v: Any) -> bool:
+    return isinstance(v, int | float | str | bool) and not isinstance(v, dict)
