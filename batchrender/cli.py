@@ -48,7 +48,7 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--size", action="append", metavar="WxH", dest="sizes",
                    help="render at this size instead of the scene's sizes (repeatable)")
     r.add_argument("--png-level", type=int, default=None, choices=range(10), metavar="0-9",
-                   help="PNG zlib compression level (default: 2, see the README)")
+                   help="PNG zlib compression level (default: 2; docs/performance.md)")
     r.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
                    help="render in N processes: this one and N - 1 spawned workers "
                         "(default: 1)")

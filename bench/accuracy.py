@@ -1,8 +1,8 @@
 """What accuracy costs in time: every quality knob on the lecture scenes, against the
 analytic float64 reference (tests/reference.py), at 1920×1080.
 
-    python bench/accuracy.py [--size 1920x1080] [--repeat 15] [--plot docs/accuracy.png]
-                             [--json out/accuracy.json] [--cache DIR]
+    python -m bench.accuracy [--size 1920x1080] [--repeat 15] [--plot docs/accuracy.png]
+                             [--json out/accuracy.json] [--cache DIR] [--wait-quiet S]
 
 Scenes: the lecture's four spheres (scenes/lecture_1_four_spheres.json), the wrong-side
 scene (scenes/lecture_2_wrong_side.json), and the four spheres moved 1e5 units out in x,
@@ -61,24 +61,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT / "tests"))
-sys.path.insert(0, str(ROOT))
-
-from _background import quiet_rounds, wait_quiet  # noqa: E402
-from _common import machine_line, table  # noqa: E402
-from reference import render_reference  # noqa: E402
-
-from batchrender import api  # noqa: E402
-from batchrender.gpu import Gpu  # noqa: E402
-from batchrender.output import DEFAULT_PNG_LEVEL, write_png  # noqa: E402
-from batchrender.render import SceneRenderer  # noqa: E402
-from batchrender.scene import parse_size  # noqa: E402
+from batchrender import api
+from batchrender.gl.resources import Gpu
+from batchrender.output import DEFAULT_PNG_LEVEL, write_png
+from batchrender.render import SceneRenderer
+from batchrender.sizes import parse_size
+from bench.support.background import quiet_rounds, wait_quiet
+from bench.support.report import machine_line, table
+from bench.support.workload import ROOT, SCENES
+from tests.reference import render_reference
 
 Image8 = NDArray[np.uint8]
-SCENES = ROOT / "scenes"
 FAR = 1e5  #: offset of the far variant, in x, y and z
 #: the recommendation: the cheapest setting with every covered pixel within this many levels
 #: (max error) on the four spheres; the cheapest with the *mean* within it is printed too
@@ -387,14 +380,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--size", default="1920x1080", help="frame size (default 1920x1080)")
-    ap.add_argument("--repeat", type=int, default=15, help="timed frames per setting")
+    ap.add_argument("--repeat", type=int, default=15, help="timed frames per setting (default 15)")
     ap.add_argument("--plot", type=Path, default=ROOT / "docs" / "accuracy.png",
                     help="where to write the plot (default docs/accuracy.png)")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
     ap.add_argument("--wait-quiet", type=float, default=0, metavar="S",
                     help="first wait up to S seconds for other processes to go quiet")
     ap.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir())
-                    / "batchrender-accuracy", help="reference image cache")
+                    / "batchrender-accuracy",
+                    help="reference image cache (default $TMPDIR/batchrender-accuracy)")
     args = ap.parse_args(argv)
     size = parse_size(args.size)
 
@@ -406,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
     bases["four spheres, 1e5 out"] = moved(bases["four spheres"], FAR)
     refs = References(args.cache, size, positions)
     rows = [Row(s) for s in settings(n)]
-    print(f"# bench/accuracy.py --size {args.size} --repeat {args.repeat}")
+    print(f"# python -m bench.accuracy --size {args.size} --repeat {args.repeat}")
     print(f"# {machine_line()}")
     print(f"# {gpu.info.renderer}, {gpu.info.version}; GL_MAX_SAMPLES {n}, sample positions "
           f"{positions}; depth {gpu.depth_format}; PNG level {DEFAULT_PNG_LEVEL}")
@@ -488,7 +482,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"Precision, 1e5 out (64×128): float64 mean {f64.mean:.2f}, {f64.silhouette} "
           f"silhouette px; float32 mean {f32.mean:.2f}, {f32.silhouette} silhouette px.")
 
-    title = (f"bench/accuracy.py --size {args.size} --repeat {args.repeat} · "
+    title = (f"python -m bench.accuracy --size {args.size} --repeat {args.repeat} · "
              f"{gpu.info.renderer} · {machine_line()}")
     plot(rows, list(bases), args.plot, title)
     kb = args.plot.stat().st_size / 1024

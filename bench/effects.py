@@ -1,7 +1,7 @@
 """Only the effects a scene asks for: the minimal program variants against the one
 all-effects program doing the same work, frame time at 1920×1080.
 
-    python bench/effects.py [--size 1920x1080] [--repeat 30]
+    python -m bench.effects [--size 1920x1080] [--repeat 30] [--wait-quiet S]
 
 For each scene both resolutions of the same file are rendered side by side in one run:
 
@@ -34,21 +34,15 @@ from typing import Any
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT))
-
-from _background import quiet_rounds, wait_quiet  # noqa: E402
-from _common import machine_line, table  # noqa: E402
-
-from batchrender.gpu import Gpu  # noqa: E402
-from batchrender.meshes import MeshLibrary  # noqa: E402
-from batchrender.render import SceneRenderer  # noqa: E402
-from batchrender.resolve import ResolvedScene, resolve  # noqa: E402
-from batchrender.scene import Scene, load_scene, parse_scene, parse_size  # noqa: E402
-
-SCENES = ROOT / "scenes"
+from batchrender.gl.resources import Gpu
+from batchrender.meshes import MeshLibrary
+from batchrender.render import SceneRenderer
+from batchrender.resolve import ResolvedScene, resolve
+from batchrender.scene import Scene, load_scene, parse_scene
+from batchrender.sizes import parse_size
+from bench.support.background import quiet_rounds, wait_quiet
+from bench.support.report import machine_line, table
+from bench.support.workload import ROOT, SCENES
 
 
 def grid_scene(shader: str, n: int = 20) -> dict[str, Any]:
@@ -83,15 +77,16 @@ def workload() -> list[tuple[str, Scene, Path]]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--size", default="1920x1080")
-    ap.add_argument("--repeat", type=int, default=30, help="timed frames per variant")
+    ap.add_argument("--size", default="1920x1080", help="frame size (default 1920x1080)")
+    ap.add_argument("--repeat", type=int, default=30,
+                    help="timed frames per variant (default 30)")
     ap.add_argument("--wait-quiet", type=float, default=0, metavar="S",
                     help="first wait up to S seconds for other processes to go quiet")
     args = ap.parse_args(argv)
     w, h = parse_size(args.size)
     gpu = Gpu()
     lib = MeshLibrary()
-    print(f"# bench/effects.py --size {args.size} --repeat {args.repeat}")
+    print(f"# python -m bench.effects --size {args.size} --repeat {args.repeat}")
     print(f"# {machine_line()}")
     print(f"# {gpu.info.renderer}, {gpu.info.version}; depth {gpu.depth_format}")
     if args.wait_quiet:

@@ -1,6 +1,6 @@
 """PNG encoders compared on a real frame: speed, losslessness, size, GIL release, overlap.
 
-    python bench/encoders.py [--quick]
+    python -m bench.encoders [--quick]
 
 The frame is the four-spheres scene rendered by batchrender at 1920×1080, as a contiguous
 top-row-first RGB array (and as RGBA); what it costs to get there from the readback buffer
@@ -27,23 +27,13 @@ import time
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from _background import Background
-from _common import (
-    FOUR_SPHERES,
-    SCENES,
-    SIZES,
-    machine_line,
-    median_ms,
-    table,
-)
+from bench.support.background import Background
+from bench.support.report import machine_line, median_ms, table
+from bench.support.workload import FOUR_SPHERES, SCENES, SIZES
 
 Image8 = NDArray[np.uint8]
 Encode = Callable[[Image8], bytes]
@@ -227,7 +217,7 @@ def _version(dist: str) -> str:
 def frames() -> tuple[Image8, Image8, Image8]:
     """(spheres RGBA, spheres RGB, orrery RGB), all contiguous, top row first."""
     from batchrender import api
-    from batchrender.gpu import Gpu
+    from batchrender.gl.resources import Gpu
 
     gpu = Gpu()
     try:
@@ -260,7 +250,7 @@ def workload_frames() -> list[Image8]:
     """Every shipped scene at the five benchmark sizes, each as batchrender holds it: the
     RGB view of a bottom-row-first RGBA buffer (flipped, pixel stride 4)."""
     from batchrender import api
-    from batchrender.gpu import Gpu
+    from batchrender.gl.resources import Gpu
 
     gpu = Gpu()
     out = []
@@ -338,7 +328,7 @@ class RenderLoop:
 
     def __init__(self) -> None:
         from batchrender import api
-        from batchrender.gpu import Gpu
+        from batchrender.gl.resources import Gpu
         from batchrender.render import SceneRenderer
 
         self.gpu = Gpu()

@@ -1,12 +1,12 @@
 """Grading time: per submission, and for a class of 100 on this machine.
 
-    python bench/grading.py [--copies 100] [--workers 1 2] [--time-limit 10]
+    python -m bench.grading [--copies 100] [--workers 1 2] [--time-limit 10]
 
 The class is the synthetic one under tests/submissions (correct, model_normals, leak,
 aspect43, broken, secret, endless) cycled to ``--copies`` submissions, graded with the
 default rubric (rubrics/lecture6.json) except for the wall-clock limit, which the endless
-loop always runs into: ``--time-limit`` seconds (the rubric's 60 s would make the 14
-endless copies of 100 cost 14 minutes of worker time and say nothing about grading).
+loop always runs into: ``--time-limit`` seconds (the rubric's own limit would make every
+endless copy cost that much worker time and say nothing about grading).
 
 Printed: one table per worker count — per kind of submission the mean start-up, grading
 and total seconds and the worker's peak address space / resident set (MiB, what the
@@ -21,16 +21,13 @@ import json
 import os
 import shutil
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-from batchrender.grade.rubric import default_rubric_path, load_rubric, with_limits  # noqa: E402
-from batchrender.grade.runner import discover, grade_class  # noqa: E402
+from batchrender.grade.rubric import default_rubric_path, load_rubric, with_limits
+from batchrender.grade.runner import discover, grade_class
+from bench.support.workload import ROOT
 
 CLASS = ROOT / "tests" / "submissions"
 
@@ -44,12 +41,16 @@ def make_class(folder: Path, copies: int) -> None:
         shutil.copytree(CLASS / kind, folder / f"{i:03d}_{kind}")
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--copies", type=int, default=100)
-    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--time-limit", type=float, default=10.0)
-    args = ap.parse_args()
+    ap.add_argument("--copies", type=int, default=100,
+                    help="submissions in the class (default 100)")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2],
+                    help="worker counts to grade the class with, one after the other "
+                         "(default 1 2)")
+    ap.add_argument("--time-limit", type=float, default=10.0,
+                    help="the rubric's wall-clock limit per submission, s (default 10)")
+    args = ap.parse_args(argv)
     rubric = with_limits(load_rubric(default_rubric_path()), seconds=args.time_limit)
     print(f"{os.cpu_count()} cores; {args.copies} submissions (the 7 synthetic ones cycled); "
           f"time limit {args.time_limit:g} s")

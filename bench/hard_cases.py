@@ -1,6 +1,6 @@
 """The measurements behind two hard-case decisions (tests/test_hard_cases.py):
 
-    python bench/hard_cases.py
+    python -m bench.hard_cases
 
 1. Depth: two squares facing the camera, the front one (red) at distance d and the back
    one (green) at 1.01·d, near = 1e-4, far = 1e6, the back one drawn first. For OpenGL's
@@ -8,22 +8,19 @@
    (float32, [0, 1], near → 1), the share of the middle of the frame where the front
    square wins — 100 % is right.
 2. The largest frames: wall time of ``api.render`` (draw, readback) and the peak RSS of a
-   fresh process rendering one sphere at sizes up to the 64-Mpixel limit; the context's
+   fresh process (bench/support/children/large_frame.py, one per size, so the peak is that
+   frame's alone) rendering one sphere at sizes up to the 64-Mpixel limit; the context's
    maximum side is queried.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
-from pathlib import Path
 from typing import Any
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT))
-
-from _common import machine_line, python_env, run_child, table  # noqa: E402
+from bench.support.processes import CHILDREN, python_env, run_child
+from bench.support.report import machine_line, table
 
 DISTANCES = [1e-3, 0.1, 1, 3, 10, 20, 30, 50, 100, 300, 1e3, 1e4, 1e5, 9e5]
 SIZES = ["16384x16", "16x16384", "4096x4096", "8192x8192", "16384x4096"]
@@ -46,7 +43,7 @@ def two_squares(d: float) -> dict[str, Any]:
 
 def depth_table() -> str:
     from batchrender import api
-    from batchrender.gpu import Gpu
+    from batchrender.gl.resources import Gpu
 
     reversed_z = Gpu()
     standard = Gpu(ctx=reversed_z.ctx, reversed_z=False)
@@ -64,30 +61,11 @@ def depth_table() -> str:
     return table(["distance d", *names], rows)
 
 
-CHILD = """
-import json, resource, sys, time
-from batchrender import api
-from batchrender.gpu import Gpu
-gpu = Gpu()
-w, h = (int(v) for v in sys.argv[1].split("x"))
-scene = {"version": 1, "camera": {"eye": [0, 0, 5], "target": [0, 0, 0]},
-         "lights": [{"position": [2, 2, 5]}], "meshes": {"ball": {"builtin": "sphere"}},
-         "materials": {"m": {"shader": "phong"}},
-         "objects": [{"mesh": "ball", "material": "m"}]}
-api.render(scene, [(64, 48)], gpu=gpu)  # programs compiled, buffers uploaded
-t = time.perf_counter()
-(f,) = api.render(scene, [(w, h)], gpu=gpu)
-wall = (time.perf_counter() - t) * 1e3
-print(json.dumps({"max_side": gpu.info.max_size, "wall_ms": wall, "draw_ms": f.draw_ms,
-                  "readback_ms": f.readback_ms,
-                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
-"""
-
-
 def sizes_table() -> str:
     rows = []
     for size in SIZES:
-        run = run_child([sys.executable, "-c", CHILD, size], env=python_env())
+        run = run_child([sys.executable, str(CHILDREN / "large_frame.py"), size],
+                        env=python_env())
         r = run.json()
         rows.append([size, r["max_side"], f"{r['wall_ms']:.0f}", f"{r['draw_ms']:.0f}",
                      f"{r['readback_ms']:.0f}", f"{r['peak_rss_mb']:.0f}"])
@@ -95,8 +73,9 @@ def sizes_table() -> str:
                   "peak RSS MB"], rows)
 
 
-def main() -> int:
-    print("# bench/hard_cases.py")
+def main(argv: list[str] | None = None) -> int:
+    argparse.ArgumentParser(description=__doc__.split("\n")[0]).parse_args(argv)  # --help
+    print("# python -m bench.hard_cases")
     print(f"# {machine_line()}")
     print("\nDepth order, two squares 1 % apart, near 1e-4, far 1e6: share of the middle "
           "where the front one wins\n")

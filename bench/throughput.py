@@ -1,6 +1,6 @@
 """Throughput of batchrender against the floor and pyrender, side by side in one run.
 
-    python bench/throughput.py [--quick] [--copies N] [--reps R] [--no-pyrender]
+    python -m bench.throughput [--quick] [--copies N] [--reps R] [--no-pyrender]
                                [--wait-quiet S] [--keep DIR]
 
 Workload: the shipped scenes plus N copies of the four-spheres scene with varied materials
@@ -10,26 +10,28 @@ Workload: the shipped scenes plus N copies of the four-spheres scene with varied
 Every contender runs as whole processes on the same frames, R times, interleaved; the run
 with the median wall time is reported:
 
-- **floor** (``bench/_floor.py``): the leanest moderngl draw + RGB readback + fastest
-  lossless encode (zlib-ng level 1; fpng too when installed) + plain write;
+- **floor** (``bench/support/children/floor.py``): the leanest moderngl draw + RGB
+  readback + fastest lossless encode (zlib-ng level 1; fpng too when installed) + plain
+  write;
 - **batchrender**: the CLI (``python -m batchrender render -q --size … SCENES``): with
   ``--no-check`` (the same work as the floor and pyrender: draw, readback, PNG — what the
   targets are about), with ``--no-check --jobs 2``, and with its defaults (the resolution
   check on: the id pass, the measures, the cross-size check) alone and with ``--jobs 2``;
-- **pyrender 0.1.45** (``bench/_pyrender_run.py``) offscreen with EGL, in its own venv
-  ``bench/.venv-pyrender`` (made on first use: ``pip install pyrender==0.1.45 zlib-ng``),
+- **pyrender 0.1.45** (``bench/support/children/pyrender_run.py``) offscreen with EGL, in
+  its own venv ``bench/.venv-pyrender`` (made on first use: ``pip install pyrender==0.1.45
+  zlib-ng``),
   writing PNGs as its users do (Pillow defaults) and with batchrender's encoder. pyrender
   always renders with 4× MSAA; a patched run with 0 samples is the like-for-like row for
   the MSAA-off workload.
 
-Every child Python caches its bytecode (``_common.BYTECODE_ENV``), as an installed package
-does. Per run: wall time, frames/s, ms per frame in draw / readback / encode / write (from
-each program's own timers; batchrender's report has encode+write as one number) and the
-rest (process start, imports, context, scene loading, the check, reports), the child's
-peak RSS (of the parent process: with --jobs 2, one of the two) and CPU utilisation
-(user+sys over wall, children included; 200 % is both cores). Then the targets (met or
-not), cold start, memory over a long run (bench/_memory.py) and the levers
-(bench/_levers.py).
+Every child Python caches its bytecode (``bench.support.processes.BYTECODE_ENV``), as an
+installed package does. Per run: wall time, frames/s, ms per frame in draw / readback /
+encode / write (from each program's own timers; batchrender's report has encode+write as
+one number) and the rest (process start, imports, context, scene loading, the check,
+reports), the child's peak RSS (of the parent process: with --jobs 2, one of the two) and
+CPU utilisation (user+sys over wall, children included; 200 % is both cores). Then the
+targets (met or not), cold start, memory over a long run (``bench.memory``) and the levers
+(``bench.levers``), each of those two in a process of its own.
 """
 
 from __future__ import annotations
@@ -48,28 +50,22 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-import _common
-from _background import Background, busy_cpu_s, own_cpu_s, wait_quiet
-from _common import (
+from bench.support import processes
+from bench.support.background import Background, busy_cpu_s, own_cpu_s, wait_quiet
+from bench.support.processes import CHILDREN, ChildRun, python_env, run_child
+from bench.support.report import machine_line, table
+from bench.support.workload import (
     FOUR_SPHERES,
     ROOT,
     SIZES,
-    ChildRun,
     export_drawlist,
-    machine_line,
-    python_env,
-    run_child,
     size_str,
-    table,
     write_class_workload,
     write_workload,
 )
 
-BENCH = Path(__file__).resolve().parent
-PYRENDER_VENV = BENCH / ".venv-pyrender"
+#: pyrender and its dependencies, apart from the project's venv (bench/.venv-* is ignored)
+PYRENDER_VENV = ROOT / "bench" / ".venv-pyrender"
 PYRENDER_PY = PYRENDER_VENV / "bin" / "python"
 PYRENDER_REQS = ["pyrender==0.1.45", "zlib-ng"]
 
@@ -126,12 +122,12 @@ def ensure_pyrender_venv() -> str | None:
 
 def contenders(pyrender: bool, msaa: bool) -> list[Contender]:
     py = sys.executable
-    out = [Contender("floor (zlib-ng level 1)", "floor", [py, str(BENCH / "_floor.py")])]
+    floor = [py, str(CHILDREN / "floor.py")]
+    out = [Contender("floor (zlib-ng level 1)", "floor", floor)]
     try:
         import fpng  # noqa: F401
 
-        out.append(Contender("floor (fpng)", "floor",
-                             [py, str(BENCH / "_floor.py"), "--encoder", "fpng"]))
+        out.append(Contender("floor (fpng)", "floor", [*floor, "--encoder", "fpng"]))
     except ImportError:
         pass
     cli = [py, "-m", "batchrender", "render", "-q"]
@@ -141,13 +137,14 @@ def contenders(pyrender: bool, msaa: bool) -> list[Contender]:
             Contender(CHECKED, "batchrender", cli, python_env()),
             Contender(CHECKED_J2, "batchrender", [*cli, "--jobs", "2"], python_env())]
     if pyrender:
-        pr = [str(PYRENDER_PY), str(BENCH / "_pyrender_run.py")]
+        pr = [str(PYRENDER_PY), str(CHILDREN / "pyrender_run.py")]
+        # batchrender's encoder is imported from this checkout (PYTHONPATH); the Pillow run
+        # gets no PYTHONPATH, as a pyrender user's process has none
         out += [Contender(PYR_PILLOW, "pyrender", pr),
-                Contender(PYR_ZLIB, "pyrender", [*pr, "--encoder", "zlib-ng", "--repo",
-                                                 str(ROOT)])]
+                Contender(PYR_ZLIB, "pyrender", [*pr, "--encoder", "zlib-ng"], python_env())]
         if not msaa:
-            out.append(Contender(PYR_0, "pyrender", [*pr, "--encoder", "zlib-ng", "--repo",
-                                                     str(ROOT), "--no-msaa"]))
+            out.append(Contender(PYR_0, "pyrender", [*pr, "--encoder", "zlib-ng", "--no-msaa"],
+                                 python_env()))
     return out
 
 
@@ -320,14 +317,14 @@ def main(argv: list[str] | None = None) -> int:
     long_frames = a.long_frames or (300 if a.quick else 2000)
     work = a.keep or Path(tempfile.mkdtemp(prefix="batchrender-bench-"))
     sizes = [size_str(s) for s in SIZES]
-    _common.BYTECODE_ENV.update(PYTHONDONTWRITEBYTECODE="",
+    processes.BYTECODE_ENV.update(PYTHONDONTWRITEBYTECODE="",
                                 PYTHONPYCACHEPREFIX=str(work / "pycache"))
     t_start, busy0, own0 = time.perf_counter(), busy_cpu_s(), own_cpu_s()
 
     print(f"# batchrender throughput ({machine_line()})")
     rev = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
                          capture_output=True, text=True, check=False).stdout.strip()
-    command = " ".join(["python bench/throughput.py", *(argv if argv is not None
+    command = " ".join(["python -m bench.throughput", *(argv if argv is not None
                                                           else sys.argv[1:])])
     print(f"# checkout {rev or '?'}; command: {command}; copies={copies}, reps={reps}")
     pyr = None if a.no_pyrender else ensure_pyrender_venv()
@@ -410,9 +407,9 @@ def main(argv: list[str] | None = None) -> int:
                           workloads[0]["scenes"]),
                          (f"{len(distinct)} distinct scenes, each with its own shaders and "
                           "mesh", distinct)):
-        mem = run_child([sys.executable, str(BENCH / "_memory.py"), "--frames",
+        mem = run_child([sys.executable, "-m", "bench.memory", "--json", "--frames",
                          str(long_frames), "--out", str(work / "memory"), *map(str, files)],
-                        python_env(), BENCH)
+                        python_env(), ROOT)
         try:
             doc = mem.json()
         except RuntimeError as e:
@@ -439,7 +436,7 @@ def main(argv: list[str] | None = None) -> int:
 
     print("\n### Levers")
     bg = Background()
-    lev = run_child([sys.executable, str(BENCH / "_levers.py"), "--out", str(work / "levers"),
+    lev = run_child([sys.executable, "-m", "bench.levers", "--out", str(work / "levers"),
                      *(["--quick"] if a.quick else []), *map(str, workloads[0]["scenes"])],
                     python_env(), ROOT)
     print(lev.stdout.strip() or lev.stderr[-3000:])

@@ -4,10 +4,11 @@
     python tools/output_digest.py DIGEST.json --against OLD.json   # and compare with OLD
 
 Renders ``scenes/*.json`` (``batchrender --out``), runs ``batchrender check`` over that
-folder and grades ``tests/submissions`` with the shipped rubric, each into ``out/digest/``
-(emptied first: paths appear in messages), then hashes every file written. Measured durations are the only parts that differ
-between two runs of the same code, so they are left out: the frame records' timing fields
-(``*_ms``), the grader's ``timing.json``, and the figures in progress lines. What the
+folder and grades ``tests/submissions`` with the shipped rubric, each into
+``out/digest/`` (emptied first: paths appear in messages), then hashes every file
+written. Measured durations are the only parts that differ between two runs of the same
+code, so they are left out: the frame records' timing fields (``*_ms``), the grader's
+``timing.json``, and the figures in progress lines. What the
 commands print (minus those) is hashed too. Used to show that a refactoring changed no
 output byte; exits 1 when ``--against`` finds a difference.
 """
@@ -60,8 +61,8 @@ def digest(tmp: Path) -> dict[str, str]:
     logs = {
         "render": _run(["--quiet", "--out", str(render), *scenes], ROOT),
         "check": _run(["check", str(render)], ROOT),
-        "grade": _run(["grade", str(ROOT / "tests" / "submissions"), "--out", str(grades), "--workers", "2",
-                       "--quiet"], ROOT),
+        "grade": _run(["grade", str(ROOT / "tests" / "submissions"), "--out", str(grades),
+                       "--workers", "2", "--quiet"], ROOT),
     }
     for name, text in logs.items():
         out[f"<stdout of {name}>"] = hashlib.sha256(text.encode()).hexdigest()

@@ -17,7 +17,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-#: every finding code, with what it means (the README's table is made from this)
+#: every finding code, with what it means (docs/grading.md explains each; a test holds it)
 CODES: dict[str, str] = {
     # the submission as a whole
     "missing_scene": "the rubric's scene file is not in the submission",

@@ -1,6 +1,10 @@
 """The floor: the leanest moderngl program that draws the benchmark's frames and writes them.
 
-    python bench/_floor.py --out DIR [--encoder zlib-ng|fpng] [--size WxH ...] DRAWLIST.npz...
+    python bench/support/children/floor.py --out DIR [--encoder zlib-ng|fpng] --size WxH ...
+        DRAWLIST.npz...
+
+A child program of ``bench.throughput``, which starts it once per round and times the whole
+process.
 
 One program per shading mode (constant, Lambert, Phong, Blinn) and light count, compiled
 with them as constants (so no per-fragment branch on the mode, a loop of known length, the
@@ -9,9 +13,9 @@ into the light's colour), one vertex buffer per mesh, framebuffers and readback 
 reused per size, an MSAA resolve of the colour alone (``glBlitNamedFramebuffer``: the
 depth, which moderngl's ``copy_framebuffer`` resolves too, is never read), RGB read back
 straight into a numpy buffer — top row first, because the projection flips y (so no flip
-and no RGBA→RGB copy) — and the fastest lossless encoder measured in bench/encoders.py,
-written with a plain ``open().write()``. It imports only moderngl, numpy and the encoder
-(not batchrender): the draw lists come from ``_common.export_drawlist``.
+and no RGBA→RGB copy) — and the fastest lossless encoder ``bench.encoders`` found, written
+with a plain ``open().write()``. It imports only moderngl, numpy and the encoder (not
+batchrender): the draw lists come from ``bench.support.workload.export_drawlist``.
 
 Prints one JSON line: frames, summed ms per phase, and the wall-clock time (ns) at which the
 first PNG was written.

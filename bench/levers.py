@@ -1,15 +1,24 @@
-"""The levers of phase 2, each measured on its own, in the same run as bench/throughput.py.
+"""The levers of phase 2, each measured on its own; ``bench.throughput`` runs this last, in a
+process of its own.
 
-    python bench/_levers.py [--quick] --out DIR SCENE...
+    python -m bench.levers [--quick] [--copies N] [--out DIR] [SCENE...]
+
+SCENE...: the batch the whole-run levers render (default: the throughput workload, the
+shipped scenes and N sphere variants, default 8, written under DIR; DIR defaults to a
+temporary folder, removed afterwards).
 
 - the resolution check at 1920×1080: phase 1's path (a float R32 id target, float → int
-  conversion, the histogram measures of bench/_phase1_check.py) against today's (a 16-bit
-  integer id target read back as it is, run-based measures);
+  conversion, the histogram measures of bench/support/baselines/phase1_silhouettes.py)
+  against today's (a 16-bit integer id target read back as it is, run-based measures);
 - ``--jobs 2``: ``LP_NUM_THREADS`` for the two processes (whole command-line runs);
 - the colour readback for the PNG: RGBA + an RGB view (phase 1) against an RGB readback;
+- the 4× MSAA resolve: moderngl's ``copy_framebuffer`` against the colour-only blit;
+- the framebuffer cache: phase 1's bound against today's, in-process;
+- the garbage collector: the command against ``cli.main`` called as a library;
 - what a process imports before its first frame (``-X importtime``).
 
-Prints Markdown tables.
+Prints one Markdown table per lever; a lever that fails prints its error in its table and
+the others still run.
 """
 
 from __future__ import annotations
@@ -21,13 +30,17 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import FOUR_SPHERES, ROOT, SIZES, median_ms, python_env, run_child, size_str, table
+
+from bench.support.processes import python_env, run_child
+from bench.support.report import median_ms, table
+from bench.support.workload import FOUR_SPHERES, ROOT, SIZES, size_str, write_workload
 
 W, H = 1920, 1080
 
@@ -42,7 +55,7 @@ void main() { fragId = vec4(objectId, 0.0, 0.0, 1.0); }
 # ---- the check -------------------------------------------------------------------------------
 def check_levers(scenes: Sequence[Path], reps: int) -> list[list[str]]:
     """Per scene at 1920×1080: the id pass and the measures, phase 1 against today."""
-    from batchrender.gpu import Gpu
+    from batchrender.gl.resources import Gpu
 
     gpu = Gpu()
     try:
@@ -52,16 +65,17 @@ def check_levers(scenes: Sequence[Path], reps: int) -> list[list[str]]:
 
 
 def check_one(gpu: Any, scene: Path, reps: int) -> list[str]:
-    """Both id passes right after the colour pass, as a batch draws them (switching
-    targets costs llvmpipe ≈ 2 ms at this size either way): their cost is the frame with
-    them minus the frame without."""
+    """Both id passes right after the colour pass, as a batch draws them (so the switch of
+    render target is paid by both alike): their cost is the frame with them minus the frame
+    without."""
     import moderngl
-    from _phase1_check import phase1_measure
 
     from batchrender import api
-    from batchrender.check import FrameMeasurer, sphere_expectations
-    from batchrender.gpu import f32
+    from batchrender.gl.resources import f32
     from batchrender.render import SceneRenderer
+    from batchrender.spheres import sphere_expectations
+    from batchrender.worker import FrameMeasurer
+    from bench.support.baselines.phase1_silhouettes import phase1_measure
 
     ctx = gpu.ctx
     r = SceneRenderer(gpu, api.load(scene))
@@ -126,8 +140,6 @@ def jobs_levers(scenes: Sequence[Path], out: Path, reps: int, copies: int) -> li
     ``LP_NUM_THREADS`` unset (batchrender's choice for --jobs: the cores shared out, 0 for
     one core each), 1 and 2 for every process; and of a longer batch (``copies`` sphere
     variants), where the start of a second process weighs less."""
-    from _common import write_workload
-
     sizes = [a for s in SIZES for a in ("--size", size_str(s))]
     long = write_workload(out / "long_scenes", copies, 0)
     configs: list[tuple[str, int, str | None]] = [
@@ -179,7 +191,7 @@ def gc_levers(scenes: Sequence[Path], out: Path, reps: int) -> list[list[str]]:
 # ---- readback for the PNG ------------------------------------------------------------------------
 def readback_levers(reps: int) -> list[list[str]]:
     from batchrender import api
-    from batchrender.gpu import Gpu
+    from batchrender.gl.resources import Gpu
     from batchrender.output import encode_png
     from batchrender.render import SceneRenderer
 
@@ -207,7 +219,7 @@ def readback_levers(reps: int) -> list[list[str]]:
 def resolve_levers(reps: int) -> list[list[str]]:
     """Resolving a 4× MSAA 1920×1080 frame: moderngl's ``copy_framebuffer`` (colour and
     depth) against the colour-only ``Gpu.resolve``."""
-    from batchrender.gpu import Gpu
+    from batchrender.gl.resources import Gpu
 
     gpu = Gpu()
     try:
@@ -236,11 +248,12 @@ def cache_levers(scenes: Sequence[Path], out: Path) -> list[list[str]]:
     6 framebuffers (each frame then makes its framebuffers afresh) and with today's."""
     import json
 
-    from _common import write_workload
-
-    from batchrender.batch import MeshLibrary, plan
-    from batchrender.executors import InProcess, WorkerConfig
-    from batchrender.gpu import Gpu, LruCache
+    from batchrender.executors import WorkerConfig
+    from batchrender.executors.inprocess import InProcess
+    from batchrender.gl.lru import LruCache
+    from batchrender.gl.resources import Gpu
+    from batchrender.meshes import MeshLibrary
+    from batchrender.plan import plan
 
     msaa = write_workload(out / "msaa_scenes", len(scenes) - 4, 4)
     rows = []
@@ -306,21 +319,39 @@ def import_levers(reps: int) -> list[list[str]]:
     for label, code in (
             ("the floor's imports (numpy, moderngl, zlib_ng)",
              "import numpy, moderngl; from zlib_ng import zlib_ng"),
-            ("batchrender's before its first frame (batch, executors, gpu, render, resolve)",
-             "import batchrender.batch, batchrender.executors, batchrender.gpu, "
-             "batchrender.render, batchrender.resolve; from zlib_ng import zlib_ng"),
+            # what `batchrender render` has imported when it draws its first frame (the
+            # executor and the worker are imported when the batch makes them)
+            ("batchrender's before its first frame (batch, executors.inprocess, worker, "
+             "gl.resources, render, resolve)",
+             "import batchrender.batch, batchrender.executors.inprocess, batchrender.worker, "
+             "batchrender.gl.resources, batchrender.render, batchrender.resolve; "
+             "from zlib_ng import zlib_ng"),
             ("batchrender.cli (--help, validate start here)", "import batchrender.cli")):
         rows.append([label, f"{wall(code):.0f} ms", heavy(code)])
     return rows
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("scenes", nargs="+", type=Path)
-    ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args()
-    reps = 5 if a.quick else 15
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("scenes", nargs="*", type=Path,
+                    help="the batch of the whole-run levers (default: the throughput workload)")
+    ap.add_argument("--out", type=Path,
+                    help="work folder (default: a temporary one, removed after)")
+    ap.add_argument("--copies", type=int, default=8,
+                    help="sphere variants in the default workload (default 8)")
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    a = ap.parse_args(argv)
+    out = a.out or Path(tempfile.mkdtemp(prefix="batchrender-levers-"))
+    scenes = a.scenes or write_workload(out / "scenes", a.copies, 0)
+    try:
+        run(scenes, out, a.quick)
+    finally:
+        if a.out is None:
+            shutil.rmtree(out, ignore_errors=True)
+
+
+def run(scenes: Sequence[Path], out: Path, quick: bool) -> None:
+    reps = 5 if quick else 15
     shipped = sorted((ROOT / "scenes").glob("*.json"))
     sections: list[tuple[str, list[str], Callable[[], list[list[str]]]]] = [
         ("the resolution check at 1920×1080: phase 1 (float id target, conversion, "
@@ -329,20 +360,19 @@ def main() -> None:
           "now: id pass + measures", "speed-up", "same ids and measures"],
          lambda: check_levers(shipped, reps)),
         ("--jobs 2 and LP_NUM_THREADS (whole runs, --no-check, median; the longer batch: "
-         "the shipped scenes and 40 sphere variants)",
+         f"the shipped scenes and {4 if quick else 40} sphere variants)",
          ["run", "wall", "vs 1 process"],
-         lambda: jobs_levers(a.scenes, a.out / "jobs", 1 if a.quick else 3,
-                             4 if a.quick else 40)),
+         lambda: jobs_levers(scenes, out / "jobs", 1 if quick else 3, 4 if quick else 40)),
         ("the colour readback for the PNG (four spheres, 1920×1080)",
          ["path", "ms", "detail"], lambda: readback_levers(reps)),
         ("the 4× MSAA resolve at 1920×1080", ["path", "ms", ""],
          lambda: resolve_levers(reps)),
         ("the framebuffer cache (in-process, the best of 2 runs)", ["bound", "time", "detail"],
-         lambda: cache_levers(a.scenes, a.out / "cache")),
+         lambda: cache_levers(scenes, out / "cache")),
         ("the garbage collector (whole runs of the workload, --no-check, median)",
-         ["run", "wall", "detail"], lambda: gc_levers(a.scenes, a.out / "gc", 1 if a.quick else 5)),
+         ["run", "wall", "detail"], lambda: gc_levers(scenes, out / "gc", 1 if quick else 5)),
         ("process start: imports", ["what", "wall (whole process)", "detail (ms)"],
-         lambda: import_levers(3 if a.quick else 7)),
+         lambda: import_levers(3 if quick else 7)),
     ]
     for title, headers, fn in sections:
         try:
@@ -351,7 +381,7 @@ def main() -> None:
             rows = [["failed", f"{type(e).__name__}: {e}", *[""] * (len(headers) - 2)]]
         print(f"\n#### Lever: {title}\n")
         print(table(headers, rows))
-    sys.stdout.flush()
+        sys.stdout.flush()
 
 
 if __name__ == "__main__":

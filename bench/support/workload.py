@@ -1,4 +1,5 @@
-"""Shared pieces of the benchmarks: the workload, the draw-list export, child processes, tables.
+"""The benchmarks' workload: the scenes they render and the draw lists they hand to the
+programs that do not read the scene format.
 
 The workload is the shipped scenes plus ``n`` copies of the four-spheres scene with varied
 materials, all copied into a temporary folder (with ``scenes/models``) so a variant can set
@@ -6,27 +7,21 @@ materials, all copied into a temporary folder (with ``scenes/models``) so a vari
 
 A *draw list* (``.npz``) is a resolved scene flattened to arrays — vertices per mesh, world
 and normal matrices per object, materials, lights, camera — so that the floor
-(``bench/_floor.py``) and pyrender (``bench/_pyrender_run.py``) draw the same frames as
-batchrender without parsing the scene format themselves. Exporting it is set-up, not timed.
+(``bench/support/children/floor.py``) and pyrender (``bench/support/children/pyrender_run.py``)
+draw the same frames as batchrender without parsing the scene format themselves. Exporting it
+is set-up, not timed.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import statistics
-import subprocess
-import sys
-import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCENES = ROOT / "scenes"
 FOUR_SPHERES = SCENES / "lecture_1_four_spheres.json"
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720), (1920, 1080), (1080, 1920),
@@ -138,100 +133,3 @@ def export_drawlist(scene_file: Path, dest: Path) -> Path:
     dest.parent.mkdir(parents=True, exist_ok=True)
     np.savez(dest, meta=np.array(json.dumps(meta)), **arrays)  # type: ignore[arg-type]
     return dest
-
-
-@dataclass
-class ChildRun:
-    """A finished child process: wall time, its own CPU time and peak RSS, its stdout."""
-
-    wall_s: float
-    cpu_s: float
-    peak_rss_mb: float
-    stdout: str
-    stderr: str
-    returncode: int
-    spawn_ns: int  #: time.time_ns() just before the process was started
-
-    @property
-    def cpu_pct(self) -> float:
-        return 100.0 * self.cpu_s / self.wall_s if self.wall_s > 0 else 0.0
-
-    def json(self) -> Any:
-        """The last stdout line that is a JSON document (the child's summary)."""
-        for line in reversed(self.stdout.splitlines()):
-            if line.startswith("{"):
-                return json.loads(line)
-        raise RuntimeError(f"no JSON summary from child (rc={self.returncode}):\n"
-                           f"{self.stdout[-2000:]}\n{self.stderr[-4000:]}")
-
-
-#: every child Python caches its bytecode as an installed package does (this sandbox sets
-#: PYTHONDONTWRITEBYTECODE=1, which would make each process compile every module afresh):
-#: the same for every contender; set by bench/throughput.py to a folder of its run
-BYTECODE_ENV: dict[str, str] = {}
-
-
-def run_child(cmd: Sequence[str], env: dict[str, str] | None = None,
-              cwd: Path | None = None) -> ChildRun:
-    """Run ``cmd`` to completion; rusage (CPU, peak RSS) comes from wait4 on that child."""
-    import tempfile
-
-    full_env = {**os.environ, **BYTECODE_ENV, **(env or {})}
-    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
-        spawn_ns = time.time_ns()
-        t0 = time.perf_counter()
-        p = subprocess.Popen(list(cmd), stdout=out, stderr=err, env=full_env, cwd=cwd)
-        _, status, ru = os.wait4(p.pid, 0)
-        wall = time.perf_counter() - t0
-        p.returncode = os.waitstatus_to_exitcode(status)
-        out.seek(0)
-        err.seek(0)
-        return ChildRun(wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024.0,
-                        out.read().decode(errors="replace"), err.read().decode(errors="replace"),
-                        p.returncode, spawn_ns)
-
-
-def python_env() -> dict[str, str]:
-    """Environment for children that import batchrender from this checkout."""
-    pp = os.environ.get("PYTHONPATH", "")
-    return {"PYTHONPATH": str(ROOT) + (os.pathsep + pp if pp else "")}
-
-
-def rss_mb() -> float:
-    """Resident set size of this process now (from /proc/self/statm)."""
-    pages = int(Path("/proc/self/statm").read_text().split()[1])
-    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-def median_ms(fn: Callable[[], object], repeat: int, warmup: int = 1) -> float:
-    for _ in range(warmup):
-        fn()
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(ts)
-
-
-def table(headers: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
-    """A Markdown table (pipes), columns padded; floats as given (format them before)."""
-    cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
-    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
-    def line(r: Sequence[str]) -> str:
-        return "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) + " |"
-    return "\n".join([line(cells[0]), "|" + "|".join("-" * (w + 2) for w in widths) + "|",
-                      *(line(r) for r in cells[1:])])
-
-
-def machine_line() -> str:
-    """One line naming the machine the numbers come from."""
-    import platform
-
-    cpu = "?"
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            cpu = line.split(":", 1)[1].strip()
-            break
-    return (f"{platform.python_implementation()} {platform.python_version()}, {os.cpu_count()} "
-            f"cores ({cpu}), {sys.platform}")

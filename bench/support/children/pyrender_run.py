@@ -1,19 +1,21 @@
 """pyrender 0.1.45 drawing the benchmark's frames offscreen with EGL, as a pyrender user would.
 
-    bench/.venv-pyrender/bin/python bench/_pyrender_run.py --out DIR [--encoder pillow|zlib-ng]
-        [--no-msaa] --size WxH ... DRAWLIST.npz...
+    bench/.venv-pyrender/bin/python bench/support/children/pyrender_run.py --out DIR
+        [--encoder pillow|zlib-ng] [--no-msaa] --size WxH ... DRAWLIST.npz...
 
-Runs in its own virtual environment (made by bench/throughput.py). Each draw list becomes a
-``pyrender.Scene``: one ``Mesh`` per (mesh, material) with the same triangles and normals, a
-metallic-roughness material of the same colour, one ``PointLight`` per light, a
-``PerspectiveCamera`` with the same vertical field of view at each frame's aspect. One
+A child program of ``bench.throughput``, in pyrender's own virtual environment (which
+``bench.throughput`` makes); the draw lists come from ``bench.support.workload``. Each draw
+list becomes a ``pyrender.Scene``: one ``Mesh`` per (mesh, material) with the same triangles
+and normals, a metallic-roughness material of the same colour, one ``PointLight`` per light,
+a ``PerspectiveCamera`` with the same vertical field of view at each frame's aspect. One
 ``OffscreenRenderer`` is reused, resized per size. pyrender always draws into a 4× MSAA
 framebuffer; ``--no-msaa`` patches that sample count to 0 for a like-for-like comparison.
 
 PNG: ``--encoder pillow`` is what a pyrender user writes (``Image.fromarray(color).save``,
 Pillow's default level); ``--encoder zlib-ng`` uses batchrender's own encoder
-(``batchrender.output.encode_png``, default level) so the comparison can leave encoding out.
-Prints one JSON line like bench/_floor.py.
+(``batchrender.output.encode_png``, default level) so the comparison can leave encoding out;
+that venv has no batchrender, so the parent puts this checkout on ``PYTHONPATH`` for it.
+Prints one JSON line like ``floor.py``.
 """
 
 from __future__ import annotations
@@ -25,7 +27,6 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 import argparse
 import io
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -95,15 +96,13 @@ def main() -> None:
     ap.add_argument("--size", action="append", required=True)
     ap.add_argument("--encoder", default="pillow", choices=("pillow", "zlib-ng"))
     ap.add_argument("--no-msaa", action="store_true")
-    ap.add_argument("--repo", type=Path, help="batchrender checkout (for --encoder zlib-ng)")
     a = ap.parse_args()
     patch_readback_timer()
     if a.no_msaa:
         patch_no_msaa()
     encode_png = None
     if a.encoder == "zlib-ng":
-        sys.path.insert(0, str(a.repo))
-        from batchrender.output import encode_png
+        from batchrender.output import encode_png  # from PYTHONPATH (the checkout)
     sizes = [tuple(int(v) for v in s.split("x")) for s in a.size]
     renderer: pyrender.OffscreenRenderer | None = None
     frames, first_png_ns = 0, None

@@ -1,5 +1,5 @@
 """Phase 1's silhouette measures (commit 4daf5fe, batchrender/check.py), kept verbatim as
-the baseline bench/_levers.py times the run-based :func:`batchrender.check.measure_labels`
+the baseline ``bench.levers`` times the run-based :func:`batchrender.silhouettes.measure_labels`
 against: per-row and per-column histograms of every labelled pixel, from an int32 id map
 (top row first, -1 for none) that the float id target had to be converted into."""
 
@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from batchrender.check import Silhouette
+from batchrender.silhouettes import Silhouette
 
 BAND_PIXELS = 1 << 21
 CHUNK_CELLS = 1 << 23
