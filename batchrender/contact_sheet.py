@@ -15,9 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from urllib.parse import quote
 
+from .frame_check import BodyMeasure
 from .output import atomic_write
-from .records import ROUNDNESS, Failure, FrameRecord, SceneCheck, SceneRecord, checks_of
-from .silhouettes import Silhouette
+from .records import POSITION, Failure, FrameRecord, SceneCheck, SceneRecord, checks_of
 from .sizes import size_key, split_size
 
 #: thumbnails fit inside this box (CSS pixels), keeping the frame's aspect
@@ -64,13 +64,17 @@ def thumb_size(width: int, height: int) -> tuple[int, int]:
 def _mark(obj: str, number: int, fails: Sequence[Failure], rec: SceneRecord, size: str) -> str:
     """A numbered box over the failing object's bbox in the frame ``size`` (percentages)."""
     fr = _frame(rec, size)
-    sil = next((s for s in (fr.silhouettes or []) if _label_matches(s, obj)), None) \
+    body = next((b for b in (fr.bodies or []) if _label_matches(b, obj)), None) \
         if fr else None
-    if sil is None:
+    if body is None or body.extent is None:
         return ""
     w, h = split_size(size)
-    x0, y0, x1, y1 = sil.bbox
     half_w = w / (2 * h)  # the frame spans x ∈ [−W/2H, W/2H], y ∈ [−½, ½] (units of H)
+    x0, y0, x1, y1 = body.extent
+    x0, x1 = max(x0, -half_w), min(x1, half_w)  # the part inside the frame
+    y0, y1 = max(y0, -0.5), min(y1, 0.5)
+    if x1 <= x0 or y1 <= y0:
+        return ""
     left, top = (x0 + half_w) / (2 * half_w), 0.5 - y1
     wide, tall = (x1 - x0) / (2 * half_w), y1 - y0
     title = html.escape("\n".join(str(f) for f in fails), quote=True)
@@ -79,8 +83,8 @@ def _mark(obj: str, number: int, fails: Sequence[Failure], rec: SceneRecord, siz
             f'height:{100 * tall:.2f}%"><span>{number}</span></div>')
 
 
-def _label_matches(sil: Silhouette, label: str) -> bool:
-    return label in (sil.name, f"{sil.name}#{sil.index}")
+def _label_matches(body: BodyMeasure, label: str) -> bool:
+    return label in (body.name, f"{body.name}#{body.index}")
 
 
 def _frame(rec: SceneRecord, size: str) -> FrameRecord | None:
@@ -89,12 +93,12 @@ def _frame(rec: SceneRecord, size: str) -> FrameRecord | None:
 
 def _measure_text(f: Failure, size: str) -> str:
     """One failed measure as seen from the frame ``size``: its value, the other's, the bound."""
-    if f.measure == ROUNDNESS:
-        return (f"not round: axis ratio {f.value_a:.4f}, expected 1 ± {f.tolerance:.3g}")
+    if f.measure == POSITION:
+        return (f"drawn {f.value_a:.3g} px from where the geometry puts it (allowed "
+                f"{f.tolerance:.2g} px)" + (f": {f.detail}" if f.detail else ""))
     here_first = f.size_a == size
     mine, other = (f.value_a, f.value_b) if here_first else (f.value_b, f.value_a)
-    unit = "°" if f.measure == "angle" else ""
-    return (f"{f.measure} {mine:.5g}{unit} vs {other:.5g}{unit} at "
+    return (f"extent {f.detail} {mine:.5g} vs {other:.5g} at "
             f"{f.size_b if here_first else f.size_a} (|Δ| {abs(mine - other):.3g} > "
             f"{f.tolerance:.3g})")
 
@@ -152,7 +156,7 @@ def _scene_html(rec: SceneRecord, check: SceneCheck | None) -> str:
         elif fails:
             caption = (f'<span class="bad">✗ {len(fails)} failed check'
                        f'{"s" if len(fails) > 1 else ""}</span>')
-        elif fr.silhouettes is None:
+        elif fr.bodies is None:
             caption = '<span class="ok">✓ rendered</span> (not checked)'
         else:
             caption = '<span class="ok">✓</span>'
@@ -166,12 +170,12 @@ def _scene_html(rec: SceneRecord, check: SceneCheck | None) -> str:
     parts.append("</div>")
     if check is not None:
         notes = []
+        if check.measured:
+            notes.append("checked where they are drawn in every frame: "
+                         + ", ".join(check.measured))
         if check.compared:
-            notes.append("compared at every size: " + ", ".join(check.compared))
-        if check.roundness:
-            notes.append("checked round (spheres stretched by perspective less than ¼ px): "
-                         + ", ".join(check.roundness))
-        notes += [f"not compared: {o}: {why}" for o, why in check.excluded.items()]
+            notes.append("extents compared across sizes: " + ", ".join(check.compared))
+        notes += [f"not measured: {o}: {why}" for o, why in check.excluded.items()]
         notes += [check.note] if check.note else []
         notes += [f"{z}: {why}" for z, why in check.unmeasured.items()]
         parts.append('<p class="notes">' + "<br>".join(html.escape(n) for n in notes) + "</p>")

@@ -1,11 +1,11 @@
 """JUnit XML for CI dashboards: one test case per scene × size × check.
 
-Checks per (scene, size): ``render`` (the frame rendered), ``agreement`` (every measure of
-every object inside the frame at every size agrees with the other sizes within its
-tolerance) and ``roundness`` (spheres centred in view are round). A check with nothing to
-do is *skipped* with the reason (one size only, no object inside at every size, no centred
-sphere, rendered with ``--no-check``); a scene that does not load is one failing ``load``
-case. A failure's text is the :class:`~batchrender.records.Failure` lines.
+Checks per (scene, size): ``render`` (the frame rendered), ``projection`` (every body
+was drawn where the geometry puts it, in this frame) and ``agreement`` (every body's extent is
+the same as at the scene's other sizes). A check with nothing to do is *skipped* with the
+reason (one size only, no body measured, rendered with ``--no-check``); a scene that does
+not load is one failing ``load`` case. A failure's text is the
+:class:`~batchrender.records.Failure` lines.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .output import atomic_write
-from .records import ROUNDNESS, FrameRecord, SceneCheck, SceneRecord, checks_of
+from .records import EXTENT, POSITION, FrameRecord, SceneCheck, SceneRecord, checks_of
 from .sizes import size_key
 
-CHECKS = ("render", "agreement", "roundness")
+CHECKS = ("render", "projection", "agreement")
 
 
 def _case(suite: ET.Element, scene: str, name: str, *, time_ms: float | None = None,
@@ -49,26 +49,25 @@ def _frame_cases(suite: ET.Element, rec: SceneRecord, fr: FrameRecord,
                   skipped=why or "not checked (rendered with --no-check)")
         return
     fails = check.failed_at(size)
-    agree = [str(f) for f in fails if f.measure != ROUNDNESS]
+    drawn = [str(f) for f in fails if f.measure == POSITION]
+    if drawn:
+        _case(suite, rec.scene, f"{size} projection", time_ms=fr.measure_ms,
+              failure="\n".join(drawn))
+    elif not any(size in per_size for per_size in check.positions.values()):
+        _case(suite, rec.scene, f"{size} projection", skipped="no body was measured")
+    else:
+        _case(suite, rec.scene, f"{size} projection", time_ms=fr.measure_ms)
+    agree = [str(f) for f in fails if f.measure == EXTENT]
     if agree:
-        _case(suite, rec.scene, f"{size} agreement", time_ms=fr.measure_ms,
-              failure="\n".join(agree))
+        _case(suite, rec.scene, f"{size} agreement", failure="\n".join(agree))
     elif len(check.sizes) < 2:
         _case(suite, rec.scene, f"{size} agreement",
               skipped="one size only: nothing to compare across sizes")
     elif not check.compared:
         _case(suite, rec.scene, f"{size} agreement",
-              skipped="no object is inside the frame at every size")
+              skipped="no body was measured at two sizes")
     else:
-        _case(suite, rec.scene, f"{size} agreement", time_ms=fr.measure_ms)
-    rounds = [str(f) for f in fails if f.measure == ROUNDNESS]
-    if rounds:
-        _case(suite, rec.scene, f"{size} roundness", failure="\n".join(rounds))
-    elif not any(size in per_size for per_size in check.roundness.values()):
-        _case(suite, rec.scene, f"{size} roundness",
-              skipped="no sphere centred in view and inside the frame")
-    else:
-        _case(suite, rec.scene, f"{size} roundness")
+        _case(suite, rec.scene, f"{size} agreement")
 
 
 def junit_xml(scenes: Sequence[SceneRecord]) -> bytes:

@@ -100,6 +100,7 @@ def plan(files: Sequence[Path], sizes: Sequence[str] | None, meshes: MeshLibrary
         rec.effects = r.effects.as_dict()
         rec.programs = [p.label for p in r.programs]
         rec.notes = list(r.notes)
+        rec.digest = r.digest
         resolved[name] = r
         tasks += [Task(str(file), name, s) for s in rec.sizes
                   if shard is None or shard_of(file, s, shard[1]) == shard[0]]

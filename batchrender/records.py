@@ -1,7 +1,8 @@
 """Records: what a run did, per frame, per scene and for the whole batch.
 
-Typed all the way through: a frame's silhouettes are :class:`Silhouette` values, a scene's
-resolution check a :class:`SceneCheck`. They become JSON only at the file boundary
+Typed all the way through: a frame's measures are
+:class:`~batchrender.frame_check.BodyMeasure` values, a scene's resolution check a
+:class:`SceneCheck`. They become JSON only at the file boundary
 (:meth:`FrameRecord.as_dict`, :meth:`SceneRecord.as_dict`, :meth:`BatchResult.as_dict`,
 and :mod:`batchrender.outdir`, which writes and reads them). Everything that reports reads
 these and never the runner.
@@ -16,10 +17,12 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .silhouettes import Silhouette
+from .frame_check import BodyMeasure
 
-#: the check for sphere outlines (one size), beside the cross-size measures
-ROUNDNESS = "roundness"
+#: the resolution check's two kinds of failure: a frame whose vertices are not where the
+#: geometry puts them, and a body whose extent differs between two sizes
+POSITION = "position"
+EXTENT = "extent"
 
 
 @dataclass
@@ -31,29 +34,30 @@ class FrameRecord:
     status: str = "pending"  #: "ok" | "failed"
     error: str | None = None
     png: str | None = None  #: relative to the output folder
-    render_ms: float | None = None  #: draw, including MSAA resolve and glFinish
+    render_ms: float | None = None  #: draw (with the capture of gl_Position), MSAA resolve
     readback_ms: float | None = None  #: glReadPixels (+ supersample filter)
     write_ms: float | None = None  #: PNG encode + atomic write
     samples: int = 0  #: MSAA samples used
     supersample: int = 1
     gl_renderer: str | None = None
-    measure_ms: float | None = None  #: id pass + silhouette measures (None: --no-check)
-    #: every visible object's silhouette, or None (rendered with --no-check)
-    silhouettes: list[Silhouette] | None = None
+    measure_ms: float | None = None  #: the projection check (None: --no-check)
+    #: every drawn body's measures (batchrender.frame_check), or None (--no-check)
+    bodies: list[BodyMeasure] | None = None
     png_encoder: str | None = None  #: batchrender.output.png_encoder() where it was written
+    scene_digest: str | None = None  #: the version of the scene it shows (ResolvedScene.digest)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> FrameRecord:
-        """Inverse of :meth:`as_dict`; keys it does not know are ignored (TypeError or
-        ValueError for a record it cannot read)."""
+        """Inverse of :meth:`as_dict`; keys it does not know are ignored (TypeError,
+        ValueError or KeyError for a record it cannot read)."""
         known = {f.name for f in fields(cls)}
-        rec = cls(**{k: v for k, v in d.items() if k in known and k != "silhouettes"})
-        sils = d.get("silhouettes")
-        if sils is not None:
-            rec.silhouettes = [Silhouette.from_dict(s) for s in sils]
+        rec = cls(**{k: v for k, v in d.items() if k in known and k != "bodies"})
+        bodies = d.get("bodies")
+        if bodies is not None:
+            rec.bodies = [BodyMeasure.from_dict(b) for b in bodies]
         return rec
 
 
@@ -64,9 +68,12 @@ TIMING_FIELDS = ("render_ms", "readback_ms", "write_ms", "measure_ms")
 
 @dataclass(frozen=True)
 class Failure:
-    """A failed check. Cross-size: ``measure`` differs between ``size_a`` and ``size_b`` by
-    more than ``tolerance``. Roundness (``measure == "roundness"``, one size): ``value_a`` is
-    major / minor, ``value_b`` the expected 1."""
+    """A failed check. ``position`` (one size: ``size_a == size_b``): a vertex of
+    ``object`` was drawn ``value_a`` pixels from where the geometry puts it, more than its
+    float32 allowance ``tolerance``; ``detail`` says where. ``extent`` (two sizes): an
+    edge (``detail``: x0, y0, x1 or y1) of the body's extent, in units of the frame height,
+    is ``value_a`` at ``size_a`` and ``value_b`` at ``size_b``, more than ``tolerance``
+    apart."""
 
     scene: str
     object: str
@@ -76,22 +83,22 @@ class Failure:
     value_a: float
     value_b: float
     tolerance: float
+    detail: str = ""
 
     def __str__(self) -> str:
+        if self.measure == POSITION:
+            return (f"{self.scene}: {self.object} at {self.size_a}: drawn {self.value_a:.3g} px "
+                    f"from where the geometry puts it (allowed {self.tolerance:.2g} px"
+                    + (f"; {self.detail}" if self.detail else "") + ")")
         d = abs(self.value_a - self.value_b)
-        if self.measure == ROUNDNESS:
-            return (f"{self.scene}: {self.object} at {self.size_a}: not round: axis ratio "
-                    f"{self.value_a:.4f} vs {self.value_b:g}, |Δ| {d:.3g} > tolerance "
-                    f"{self.tolerance:.3g} (a sphere centred in view)")
-        unit, note = ("°", "") if self.measure == "angle" else ("", " (units of H)")
-        return (f"{self.scene}: {self.object}: {self.measure} {self.size_a} = "
-                f"{self.value_a:.5g}{unit} vs {self.size_b} = {self.value_b:.5g}{unit}, "
-                f"|Δ| {d:.3g}{unit} > tolerance {self.tolerance:.3g}{unit}{note}")
+        return (f"{self.scene}: {self.object}: extent {self.detail} {self.size_a} = "
+                f"{self.value_a:.5g} vs {self.size_b} = {self.value_b:.5g}, |Δ| {d:.3g} > "
+                f"tolerance {self.tolerance:.3g} (units of H)")
 
     @property
     def severity(self) -> float:
-        """|Δ| in units of the tolerance (> 1 for every failure)."""
-        d = abs(self.value_a - self.value_b)
+        """How far out of tolerance, in units of the tolerance (> 1 for every failure)."""
+        d = self.value_a if self.measure == POSITION else abs(self.value_a - self.value_b)
         return d / self.tolerance if self.tolerance > 0 else math.inf
 
     def as_dict(self) -> dict[str, Any]:
@@ -104,29 +111,32 @@ class SceneCheck:
 
     scene: str
     sizes: list[str]  #: sizes with measures, in size order
-    compared: list[str] = field(default_factory=list)  #: objects inside at every size
-    excluded: dict[str, str] = field(default_factory=dict)  #: object → why not compared
-    #: object → measure → the worst pair: {"sizes", "values", "difference", "tolerance", "ok"}
+    measured: list[str] = field(default_factory=list)  #: bodies measured at some size
+    compared: list[str] = field(default_factory=list)  #: bodies whose extents were compared
+    excluded: dict[str, str] = field(default_factory=dict)  #: body → why not measured
+    #: body → size → {"error_px", "slack_px", "worst", "ok"}: the frame check
+    positions: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+    #: body → edge → the worst pair: {"sizes", "values", "difference", "tolerance", "ok"}
     agreement: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
-    #: object → size → {"ratio", "tolerance", "ok"}
-    roundness: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
     failures: list[Failure] = field(default_factory=list)
     unmeasured: dict[str, str] = field(default_factory=dict)  #: size → why it has no measures
-    note: str = ""  #: why nothing could be compared, when so
+    note: str = ""  #: why nothing could be checked, when so
+    digest: str | None = None  #: the scene version its frames show
 
     @property
     def status(self) -> str:
         if self.failures:
             return "failed"
-        return "passed" if self.compared or self.roundness else "vacuous"
+        return "passed" if self.measured else "vacuous"
 
     def failed_at(self, size: str) -> list[Failure]:
         return [f for f in self.failures if size in (f.size_a, f.size_b)]
 
     def as_dict(self) -> dict[str, Any]:
-        return {"status": self.status, "sizes": self.sizes, "compared": self.compared,
-                "excluded": self.excluded, "agreement": self.agreement,
-                "roundness": self.roundness, "unmeasured": self.unmeasured, "note": self.note,
+        return {"status": self.status, "digest": self.digest, "sizes": self.sizes,
+                "measured": self.measured, "compared": self.compared,
+                "excluded": self.excluded, "positions": self.positions,
+                "agreement": self.agreement, "unmeasured": self.unmeasured, "note": self.note,
                 "failures": [f.as_dict() for f in self.failures]}
 
     @classmethod
@@ -134,10 +144,10 @@ class SceneCheck:
         """Inverse of :meth:`as_dict`."""
         fails = [Failure(**{k: v for k, v in f.items() if k != "text"})
                  for f in d.get("failures", [])]
-        return cls(scene, list(d.get("sizes", [])), list(d.get("compared", [])),
-                   dict(d.get("excluded", {})), dict(d.get("agreement", {})),
-                   dict(d.get("roundness", {})), fails, dict(d.get("unmeasured", {})),
-                   str(d.get("note", "")))
+        return cls(scene, list(d.get("sizes", [])), list(d.get("measured", [])),
+                   list(d.get("compared", [])), dict(d.get("excluded", {})),
+                   dict(d.get("positions", {})), dict(d.get("agreement", {})), fails,
+                   dict(d.get("unmeasured", {})), str(d.get("note", "")), d.get("digest"))
 
 
 @dataclass
@@ -155,6 +165,7 @@ class SceneRecord:
     notes: list[str] = field(default_factory=list)
     frames: list[FrameRecord] = field(default_factory=list)
     check: SceneCheck | None = None  #: the resolution check, once run
+    digest: str | None = None  #: the scene version it was planned at (ResolvedScene.digest)
 
     def as_dict(self) -> dict[str, Any]:
         d = asdict(replace(self, frames=[], check=None))

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import transforms as tf
+from .capture import Capture, CapturedDraw
 from .errors import LimitExceeded
 from .gl.programs import Program
 from .gl.resources import Gpu, f32, i32
@@ -38,10 +39,8 @@ class Frame:
     next render on it if you keep it. ``ids : (H, W) int32`` node index per pixel, -1 for
     the background (its own array), or None when not asked for.
 
-    ``labels``: the id pass as read back, when asked for — ``(H, W) uint16``, **bottom row
-    first** (GL's order), 0 for the background and k + 1 for node k; the context's buffer
-    like ``image``. This is what :class:`batchrender.worker.FrameMeasurer` measures, without
-    any conversion."""
+    ``capture``: the colour pass's own clip positions and viewports, when asked for (what
+    :class:`batchrender.frame_check.FrameChecker` measures)."""
 
     width: int
     height: int
@@ -52,7 +51,7 @@ class Frame:
     samples: int  #: MSAA samples actually used
     supersample: int
     notes: list[str] = field(default_factory=list)
-    labels: NDArray[np.uint16] | None = None
+    capture: Capture | None = None
 
     @property
     def rgba(self) -> NDArray[np.uint8]:
@@ -273,30 +272,31 @@ class SceneRenderer:
             raise LimitExceeded(f"{what} is {width * k * height * k} pixels; at most "
                                 f"{MAX_PIXELS} a frame")
 
-    def render(self, width: int, height: int, *, ids: bool = False,
-               labels: bool = False, rgb: bool = False) -> Frame:
+    def render(self, width: int, height: int, *, ids: bool = False, rgb: bool = False,
+               capture: bool = False) -> Frame:
         """Draw and read back. The colour comes from an RGBA8 target (MSAA resolved and
         supersampling box-filtered as the scene asks), read back as RGBA, or as RGB with
         ``rgb`` (what a PNG needs: llvmpipe's RGB readback plus packing its rows costs less
         than packing RGB out of RGBA, docs/performance.md); ``ids`` adds the object-id pass
-        as ``Frame.ids``, ``labels`` as ``Frame.labels`` (the raw readback; no conversion)."""
+        as ``Frame.ids``; ``capture``: the colour pass's own ``gl_Position`` of every vertex
+        and the viewport of every draw, as ``Frame.capture`` (None where the context has no
+        transform feedback)."""
         self.check_size(width, height)
         self.gpu.activate()
         k = self.supersample
         t0 = time.perf_counter()
-        rgba_gl = self._color_pass(width * k, height * k)
+        rgba_gl, cap = self._color_pass(width * k, height * k, capture=capture)
         t1 = time.perf_counter()
         rgba = self._readback_color(rgba_gl, width * k, height * k, 3 if rgb else 4)
         if k > 1:
             rgba = _box_down(rgba, k)
         t2 = time.perf_counter()
-        lab = self._id_pass(width, height) if ids or labels else None
         id_map = None
-        if ids and lab is not None:  # top row first, -1 for the background: its own array
-            id_map = lab[::-1].astype(np.int32)
+        if ids:  # top row first, -1 for the background: its own array
+            id_map = self._id_pass(width, height)[::-1].astype(np.int32)
             id_map -= 1
         return Frame(width, height, rgba, id_map, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
-                     self.samples, k, labels=lab if labels else None)
+                     self.samples, k, capture=cap)
 
     def render_float(self, width: int, height: int) -> NDArray[np.float32]:
         """The colour pass into an RGBA float32 target, without 8-bit rounding, MSAA or
@@ -305,7 +305,7 @@ class SceneRenderer:
         self.check_size(width, height)
         samples, self.samples = self.samples, 0
         try:
-            fbo = self._color_pass(width, height, "float")
+            fbo, _ = self._color_pass(width, height, "float")
         finally:
             self.samples = samples
         buf = np.empty((height, width, 4), dtype=np.float32)
@@ -313,26 +313,47 @@ class SceneRenderer:
         out: NDArray[np.float32] = buf[::-1].copy()
         return out
 
-    def _color_pass(self, w: int, h: int, kind: str = "color") -> moderngl.Framebuffer:
+    def _color_pass(self, w: int, h: int, kind: str = "color", *,
+                    capture: bool = False) -> tuple[moderngl.Framebuffer, Capture | None]:
         gpu, ctx = self.gpu, self.gpu.ctx
         fbo = gpu.framebuffer(kind, w, h, self.samples)
         self.camera.set_frame(w, h)
         gpu.begin_pass(fbo, self.background)
         ctx.viewport = (0, 0, w, h)
         ctx.disable(moderngl.CULL_FACE)
+        feedback = gpu.feedback if capture else None
+        budget = gpu.MAX_CAPTURE_BYTES // 16  # vertices
+        total = sum(len(d.item.mesh.vertices) for d in self._draws)
+        buf = gpu.capture_buffer(16 * min(total, budget)) if feedback is not None else None
+        draws: list[CapturedDraw] = []
+        skipped: list[int] = []
+        first = 0
         for d in self._draws:
             p = self._binding(d.item.program, "").claim()
             p.set("modelMatrix", d.model)
             p.set("normalMatrix", d.normal)
             for name, data in d.material:
                 p.set(name, data)
-            gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
+            vao = gpu.vertex_array(d.item.mesh, p)
+            n = len(d.item.mesh.vertices)
+            if feedback is None or buf is None or first + n > budget:
+                vao.render(moderngl.TRIANGLES)
+                if feedback is not None:
+                    skipped.append(d.item.index)
+                continue
+            viewport = feedback.draw(p.glo, vao, n, buf, 16 * first)
+            draws.append(CapturedDraw(d.item.index, first, n, viewport))
+            first += n
+        cap = None
+        if buf is not None:
+            positions = np.frombuffer(buf.read(16 * first), np.float32).reshape(-1, 4)
+            cap = Capture(positions, tuple(draws), w, h, tuple(skipped))
         if self.samples:
             resolved = gpu.framebuffer(kind, w, h, 0)
             gpu.resolve(resolved, fbo)
             fbo = resolved
         ctx.finish()
-        return fbo
+        return fbo, cap
 
     def _readback_color(self, fbo: moderngl.Framebuffer, w: int, h: int,
                         channels: int = 4) -> NDArray[np.uint8]:

@@ -1,11 +1,11 @@
-"""The resolution check: every body measures the same at every frame size, and a sphere
-centred in view is round.
+"""The resolution check: in every frame, every body was drawn where the geometry puts it
+(:mod:`batchrender.frame_check`, per frame, so one size alone is checked too); across a
+scene's sizes, every body's extent is the same in units of the frame height — the picture a
+user reads ("this body is the same shape at every size"), drawn from the same measures.
 
-Measures come from :mod:`batchrender.silhouettes`, tolerances from
-:mod:`batchrender.tolerances`, roundness allowances from :mod:`batchrender.spheres`; why
-they hold: docs/resolution-check.md. Only bodies wholly inside the frame and at least
-2 px across at every size of a scene are compared (a crop or a sliver changes every
-measure), and the report says why a body was left out.
+Frames of one scene are compared only when they show one version of it (the resolved
+scene's digest in every record); stale frames in an output folder are refused, named.
+Why it holds: docs/resolution-check.md.
 """
 
 from __future__ import annotations
@@ -14,119 +14,139 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from .records import ROUNDNESS, Failure, SceneCheck, SceneRecord
-from .silhouettes import Silhouette
+from .frame_check import BodyMeasure
+from .records import EXTENT, POSITION, Failure, SceneCheck, SceneRecord
 from .sizes import frame_height, size_key
-from .tolerances import MEASURES, MIN_SEMI_MINOR_PX, POSITION_PX, difference, tolerance
+
+EDGES = ("x0", "y0", "x1", "y1")
 
 
-def _labels(by_size: Mapping[str, Sequence[Silhouette]]) -> dict[int, str]:
+def _labels(by_size: Mapping[str, Sequence[BodyMeasure]]) -> dict[int, str]:
     """Display name per node index: its name, with ``#index`` when the name repeats."""
     names: dict[int, str] = {}
-    for sils in by_size.values():
-        for s in sils:
-            names.setdefault(s.index, s.name)
+    for bodies in by_size.values():
+        for b in bodies:
+            names.setdefault(b.index, b.name)
     counts: dict[str, int] = {}
     for n in names.values():
         counts[n] = counts.get(n, 0) + 1
     return {i: (n if counts[n] == 1 else f"{n}#{i}") for i, n in names.items()}
 
 
-def evaluate(scene: str, by_size: Mapping[str, Sequence[Silhouette]]) -> SceneCheck:
-    """Cross-size agreement of every measure for the objects inside the frame at every size,
-    and roundness of centred spheres at each size where they are inside."""
+def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> SceneCheck:
+    """The check over one scene's measured frames (``"WxH"`` → that frame's measures)."""
     sizes = sorted(by_size, key=size_key)
     result = SceneCheck(scene, sizes)
     label = _labels(by_size)
-    at = {size: {s.index: s for s in by_size[size]} for size in sizes}
-    heights = {size: frame_height(size) for size in sizes}
+    at = {z: {b.index: b for b in by_size[z]} for z in sizes}
     for index in sorted(label):
         name = label[index]
-        missing = [z for z in sizes if index not in at[z]]
-        cut = [z for z in sizes if index in at[z] and not at[z][index].inside]
-        thin = [f"{z} ({2.0 * at[z][index].minor * heights[z]:.2g} px)" for z in sizes
-                if index in at[z] and at[z][index].minor * heights[z] < MIN_SEMI_MINOR_PX]
-        if missing or cut or thin:
-            why = ([f"not visible at {', '.join(missing)}"] if missing else []) + (
-                [f"touches the frame's edge at {', '.join(cut)}"] if cut else []) + (
-                [f"too thin to measure (under {2 * MIN_SEMI_MINOR_PX:g} px across) at "
-                 f"{', '.join(thin)}"] if thin else [])
-            result.excluded[name] = "; ".join(why)
-        elif len(sizes) >= 2:
-            result.compared.append(name)
-            result.agreement[name] = _agree(scene, name, [(z, heights[z], at[z][index])
-                                                         for z in sizes], result.failures)
-        for z in sizes:
-            s = at[z].get(index)
-            if s is None or s.round_slack is None or not s.inside or not s.minor > 0.0:
+        frames = [(z, at[z][index]) for z in sizes if index in at[z]]
+        for z, b in frames:
+            if b.vertices == 0 and b.ok:
                 continue
-            tol = (POSITION_PX / heights[z] + s.round_slack) / s.minor
-            ratio = s.major / s.minor
-            ok = ratio - 1.0 <= tol
-            result.roundness.setdefault(name, {})[z] = {"ratio": ratio, "tolerance": tol,
-                                                         "ok": ok}
-            if not ok:
-                result.failures.append(Failure(scene, name, z, z, ROUNDNESS, ratio, 1.0, tol))
+            result.positions.setdefault(name, {})[z] = {
+                "error_px": b.error_px, "slack_px": b.slack_px, "worst": b.worst, "ok": b.ok}
+            if not b.ok:
+                where = (f"vertex drawn at ({b.drawn_at[0]:.2f}, {b.drawn_at[1]:.2f}), "
+                         f"expected at ({b.expected_at[0]:.2f}, {b.expected_at[1]:.2f}) px "
+                         "from the bottom-left corner"
+                         if b.drawn_at is not None and b.expected_at is not None else b.note)
+                result.failures.append(Failure(scene, name, z, z, POSITION, b.error_px, 0.0,
+                                               b.slack_px, where))
+        if name in result.positions:
+            result.measured.append(name)
+        else:
+            notes = sorted({b.note for _, b in frames if b.note}) or ["not measured"]
+            result.excluded[name] = "; ".join(notes)
+        with_extent = [(z, b) for z, b in frames if b.extent is not None and b.ok]
+        if len(with_extent) >= 2:
+            result.compared.append(name)
+            result.agreement[name] = _agree(scene, name, with_extent, result.failures)
     if not sizes:
         result.note = "no measured frame"
-    elif len(sizes) < 2:
-        result.note = "one size only: nothing to compare across sizes"
+    elif not result.measured:
+        result.note = "no body was measured at any size"
     return result
 
 
-def _agree(scene: str, name: str, frames: Sequence[tuple[str, int, Silhouette]],
+def _agree(scene: str, name: str, frames: Sequence[tuple[str, BodyMeasure]],
            failures: list[Failure]) -> dict[str, dict[str, Any]]:
-    """Compare every pair of frames on every measure; record the worst pair per measure."""
+    """Every pair of sizes on every edge of the extent; the worst pair per edge. Each
+    drawn vertex is within its allowance of the exact position, whose extent in units of H
+    is the same at every size, so an edge moves by at most the largest allowance among the
+    extent's vertices: two frames differ by at most the sum."""
     worst: dict[str, dict[str, Any]] = {}
-    for m in MEASURES:
-        best_ratio = -1.0
-        for i, (za, ha, a) in enumerate(frames):
-            for zb, hb, b in frames[i + 1:]:
-                tol = tolerance(m, a, b, ha, hb)
-                va, vb = a.value(m), b.value(m)
-                if tol is None:
-                    if m not in worst:
-                        worst[m] = {"sizes": [za, zb], "values": [va, vb], "difference": None,
-                                    "tolerance": None, "ok": True,
-                                    "note": "not compared: too round to have an orientation"}
-                    continue
-                d = difference(m, va, vb)
+    for e, edge in enumerate(EDGES):
+        best = -1.0
+        for i, (za, a) in enumerate(frames):
+            for zb, b in frames[i + 1:]:
+                assert a.extent is not None and b.extent is not None
+                tol = (a.extent_slack_px / frame_height(za)
+                       + b.extent_slack_px / frame_height(zb))
+                va, vb = a.extent[e], b.extent[e]
+                d = abs(va - vb)
                 ok = d <= tol
                 if not ok:
-                    failures.append(Failure(scene, name, za, zb, m, va, vb, tol))
-                ratio = d / tol if tol > 0 else math.inf
-                if ratio > best_ratio:
-                    best_ratio = ratio
-                    worst[m] = {"sizes": [za, zb], "values": [va, vb], "difference": d,
-                                "tolerance": tol, "ok": ok}
+                    failures.append(Failure(scene, name, za, zb, EXTENT, va, vb, tol, edge))
+                ratio = d / tol if tol > 0 else (math.inf if d > 0 else 0.0)
+                if ratio > best:
+                    best = ratio
+                    worst[edge] = {"sizes": [za, zb], "values": [va, vb], "difference": d,
+                                   "tolerance": tol, "ok": ok}
     return worst
 
 
-def compare(scene: str, by_size: Mapping[str, Sequence[Silhouette]]) -> list[Failure]:
-    """Cross-size agreement (every measure, every pair of sizes, objects inside the frame at
-    every size) and roundness of spheres centred in view. ``by_size``: ``"WxH"`` → that
-    frame's silhouettes (:func:`measure`). Empty when everything agrees."""
+def compare(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> list[Failure]:
+    """The failures of :func:`evaluate`; empty when every frame and every extent agrees."""
     return evaluate(scene, by_size).failures
 
 
 def check_scenes(scenes: Iterable[SceneRecord]) -> list[SceneCheck]:
-    """Run the checks over each scene's measured frames and store them in ``rec.check``."""
+    """Run the check over each scene's measured frames and store it in ``rec.check``. A
+    scene whose frames show different versions of it (stale frames left in a folder) is
+    not checked: it fails, naming the files and the versions."""
     out = []
     for rec in scenes:
         if rec.status == "failed" and not rec.frames:
             rec.check = None  # never loaded: nothing was measured
             continue
-        by_size: dict[str, list[Silhouette]] = {}
+        stale = _versions(rec)
+        if stale:
+            rec.check = None
+            rec.status, rec.error = "failed", stale
+            continue
+        by_size: dict[str, list[BodyMeasure]] = {}
         unmeasured: dict[str, str] = {}
         for fr in rec.frames:
             if fr.status != "ok":
                 unmeasured[fr.size] = "the frame failed to render"
-            elif fr.silhouettes is None:
+            elif fr.bodies is None:
                 unmeasured[fr.size] = "rendered without measures (--no-check)"
             else:
-                by_size[fr.size] = list(fr.silhouettes)
+                by_size[fr.size] = list(fr.bodies)
         result = evaluate(rec.scene, by_size)
         result.unmeasured = unmeasured
+        result.digest = next((f.scene_digest for f in rec.frames if f.scene_digest), None)
         rec.check = result
         out.append(result)
     return out
+
+
+def _versions(rec: SceneRecord) -> str | None:
+    """Why the frames of ``rec`` cannot be compared (two versions of the scene), or None."""
+    seen: dict[str, str] = {}
+    for fr in rec.frames:
+        if fr.status == "ok" and fr.scene_digest is not None:
+            seen.setdefault(fr.scene_digest, fr.size)
+    if rec.digest is not None and seen and rec.digest not in seen:
+        size, version = next((z, v) for v, z in seen.items())
+        return (f"{rec.scene}/{size}.json shows version {version} of the scene, but "
+                f"{rec.scene}/scene.json is version {rec.digest}: stale frames from an "
+                "earlier run; render into an empty folder or delete them")
+    if len(seen) > 1:
+        (va, za), (vb, zb) = list(seen.items())[:2]
+        return (f"{rec.scene}/{za}.json shows version {va} of the scene and "
+                f"{rec.scene}/{zb}.json version {vb}: frames of different runs cannot be "
+                "compared; render into an empty folder or delete the stale ones")
+    return None

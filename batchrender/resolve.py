@@ -9,8 +9,11 @@ renderer maps its :class:`~batchrender.meshes.MeshData` and
 
 from __future__ import annotations
 
+import hashlib
+import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -92,6 +95,32 @@ class ResolvedScene:
     @property
     def programs(self) -> tuple[ProgramSpec, ...]:
         return tuple(dict.fromkeys(i.program for i in self.items))
+
+    @cached_property
+    def digest(self) -> str:
+        """The version of what the resolution check measures — the camera, the precision
+        mode, every drawn node's name, world matrix and mesh positions — as 16 hex digits:
+        frames of one scene are compared only when their versions agree."""
+        h = hashlib.blake2b(digest_size=8)
+        h.update(self.scene.camera.model_dump_json().encode())
+        h.update(self.scene.render.precision.encode())
+        for it in self.items:
+            h.update(f"\0{it.index}\0{it.name}\0".encode())
+            h.update(np.ascontiguousarray(it.world, np.float64).tobytes())
+            h.update(_positions_digest(it.mesh))
+        return h.hexdigest()
+
+
+_MESH_DIGESTS: weakref.WeakKeyDictionary[MeshData, bytes] = weakref.WeakKeyDictionary()
+
+
+def _positions_digest(mesh: MeshData) -> bytes:
+    """A mesh's vertex positions hashed once per mesh (meshes are shared across scenes)."""
+    hit = _MESH_DIGESTS.get(mesh)
+    if hit is None:
+        hit = _MESH_DIGESTS[mesh] = hashlib.blake2b(
+            np.ascontiguousarray(mesh.vertices[:, :3]).tobytes(), digest_size=16).digest()
+    return hit
 
 
 def material_program(scene: Scene, material: Material, base_dir: Path,

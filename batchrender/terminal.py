@@ -54,14 +54,15 @@ def summary_lines(scenes: Sequence[SceneRecord], *, limit: int = 20,
     if len(fails) > limit:
         lines.append(f"… and {len(fails) - limit} more failed checks (see report.json)")
     status = [c.status for c in checks.values()]
-    alone = [s for s, c in checks.items() if len(c.sizes) >= 2 and not c.compared]
+    alone = [s for s, c in checks.items() if len(c.sizes) >= 2 and c.measured
+             and not c.compared]
     if checks:
         lines.append(
             f"checks: {status.count('passed')} scenes passed, {status.count('failed')} failed "
             f"({len(fails)} failed checks)"
             + (f", {status.count('vacuous')} with nothing to check" if "vacuous" in status
                else "")
-            + (f"; no object inside the frame at every size of {', '.join(alone)}"
+            + (f"; no body in front of the eye at two sizes of {', '.join(alone)}"
                if alone else ""))
     elif checked:
         lines.append("checks: nothing to check (no scene rendered)")

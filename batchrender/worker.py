@@ -1,5 +1,5 @@
 """A worker: renders tasks on one GL context, writes each frame's PNG and record, and
-measures every body's silhouette in the frame's own id pass (for the resolution check).
+measures where the frame's own draws put every body (for the resolution check).
 
 It owns one :class:`~batchrender.gl.resources.Gpu` (one context for its lifetime, with the
 programs, buffers and framebuffers cached on it) and the renderers of the scenes it is on.
@@ -14,10 +14,8 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-from numpy.typing import NDArray
-
 from .errors import BatchrenderError
+from .frame_check import FrameChecker
 from .gl.resources import Gpu
 from .meshes import MeshLibrary
 from .outdir import frame_png, write_frame_record
@@ -27,23 +25,7 @@ from .records import FrameRecord
 from .render import SceneRenderer
 from .resolve import ResolvedScene, resolve
 from .scene import load_scene
-from .silhouettes import Silhouette, measure_labels
 from .sizes import parse_size
-from .spheres import scene_spheres, sphere_expectations
-
-
-class FrameMeasurer:
-    """Measures one scene's frames: node names and spheres worked out once per scene."""
-
-    def __init__(self, scene: ResolvedScene) -> None:
-        self.scene = scene
-        self.spheres = scene_spheres(scene)
-
-    def __call__(self, labels: NDArray[np.uint16]) -> list[Silhouette]:
-        """``labels``: the id pass as read back (:attr:`batchrender.render.Frame.labels`)."""
-        h, w = labels.shape
-        slack = sphere_expectations(self.scene, w, h, self.spheres)
-        return measure_labels(labels, self.scene.node_names, round_slack=slack)
 
 
 @dataclass
@@ -52,7 +34,7 @@ class _SceneState:
     measurer of its frames."""
 
     renderer: SceneRenderer | BatchrenderError
-    measurer: FrameMeasurer | None = None
+    checker: FrameChecker | None = None
 
 
 class Worker:
@@ -61,8 +43,9 @@ class Worker:
 
     ``resolved`` seeds the scene cache (the in-process worker reuses the plan's work; a
     worker process is sent each scene once); a scene not in it is loaded from its file.
-    ``check``: also draw the object-id pass and store every object's silhouette measures in
-    the frame's record (:mod:`batchrender.silhouettes`), for the cross-size check.
+    ``check``: also capture every vertex's ``gl_Position`` in the colour pass and store each
+    body's projection measures in the frame's record (:mod:`batchrender.frame_check`), for
+    the resolution check.
     """
 
     #: scenes whose renderers stay when nobody releases them (e.g. a Dask worker, which
@@ -92,7 +75,7 @@ class Worker:
         return list(self._scenes)
 
     def release(self, name: str) -> None:
-        """Done with scene ``name``: drop its renderer, measurer and resolved scene, and
+        """Done with scene ``name``: drop its renderer, checker and resolved scene, and
         let the context release what no remaining scene uses beyond its bounds
         (:meth:`Gpu.trim`). Rendering it again later loads it again (from its file, unless
         it is added again)."""
@@ -136,15 +119,14 @@ class Worker:
                 raise state.renderer
             renderer = state.renderer
             w, h = parse_size(task.size)
-            t_start = time.perf_counter()
-            frame = renderer.render(w, h, labels=self.check, rgb=True)
-            if frame.labels is not None:
-                if state.measurer is None:
-                    state.measurer = FrameMeasurer(renderer.scene)
-                fr.silhouettes = state.measurer(frame.labels)
-                # the id pass (render() minus the colour pass and its readback) + measuring
-                fr.measure_ms = ((time.perf_counter() - t_start) * 1e3
-                                 - frame.draw_ms - frame.readback_ms)
+            frame = renderer.render(w, h, rgb=True, capture=self.check)
+            fr.scene_digest = renderer.scene.digest
+            if frame.capture is not None:
+                t_start = time.perf_counter()
+                if state.checker is None:
+                    state.checker = FrameChecker(renderer.scene)
+                fr.bodies = state.checker(frame.capture, frame.supersample)
+                fr.measure_ms = (time.perf_counter() - t_start) * 1e3
             t0 = time.perf_counter()
             rel = frame_png(task.scene, task.size)
             write_png(self.out_dir / rel, frame.rgb, self.png_level)

@@ -7,9 +7,6 @@ SCENE...: the batch the whole-run levers render (default: the throughput workloa
 shipped scenes and N sphere variants, default 8, written under DIR; DIR defaults to a
 temporary folder, removed afterwards).
 
-- the resolution check at 1920×1080: phase 1's path (a float R32 id target, float → int
-  conversion, the histogram measures of bench/support/baselines/phase1_silhouettes.py)
-  against today's (a 16-bit integer id target read back as it is, run-based measures);
 - ``--jobs 2``: ``LP_NUM_THREADS`` for the two processes (whole command-line runs);
 - the colour readback for the PNG: RGBA + an RGB view (phase 1) against an RGB readback;
 - the 4× MSAA resolve: moderngl's ``copy_framebuffer`` against the colour-only blit;
@@ -43,96 +40,6 @@ from bench.support.report import median_ms, table
 from bench.support.workload import FOUR_SPHERES, ROOT, SIZES, size_str, write_workload
 
 W, H = 1920, 1080
-
-#: phase 1's id fragment shader: a float target, object k writes k + 1
-FLOAT_ID_FRAG = """#version 330 core
-uniform float objectId;
-out vec4 fragId;
-void main() { fragId = vec4(objectId, 0.0, 0.0, 1.0); }
-"""
-
-
-# ---- the check -------------------------------------------------------------------------------
-def check_levers(scenes: Sequence[Path], reps: int) -> list[list[str]]:
-    """Per scene at 1920×1080: the id pass and the measures, phase 1 against today."""
-    from batchrender.gl.resources import Gpu
-
-    gpu = Gpu()
-    try:
-        return [check_one(gpu, scene, reps) for scene in scenes]
-    finally:
-        gpu.release()
-
-
-def check_one(gpu: Any, scene: Path, reps: int) -> list[str]:
-    """Both id passes right after the colour pass, as a batch draws them (so the switch of
-    render target is paid by both alike): their cost is the frame with them minus the frame
-    without."""
-    import moderngl
-
-    from batchrender import api
-    from batchrender.gl.resources import f32
-    from batchrender.render import SceneRenderer
-    from batchrender.spheres import sphere_expectations
-    from batchrender.worker import FrameMeasurer
-    from bench.support.baselines.phase1_silhouettes import phase1_measure
-
-    ctx = gpu.ctx
-    r = SceneRenderer(gpu, api.load(scene))
-    measurer = FrameMeasurer(r.scene)
-    r.render(W, H, labels=True)  # compile, allocate
-    old: dict[int, tuple[Any, Any]] = {}  # phase 1's id programs: the same vertex shaders
-    for d in r._draws:
-        p = gpu.program(d.item.program, "id.frag")
-        if id(p) not in old:
-            old[id(p)] = (p, ctx.program(vertex_shader=p.sources[0].text,
-                                         fragment_shader=FLOAT_ID_FRAG))
-    fbo = ctx.framebuffer([ctx.renderbuffer((W, H), 1, dtype="f4")],
-                          ctx.depth_renderbuffer((W, H)))
-    fbuf = np.empty((H, W, 1), np.float32)
-
-    def old_pass() -> np.ndarray:
-        gpu.begin_pass(fbo, (0.0, 0.0, 0.0, 0.0))
-        ctx.viewport = (0, 0, W, H)
-        cam = r.camera
-        for d in r._draws:
-            prog, glo = old[id(gpu.program(d.item.program, "id.frag"))]
-            for canonical, data in (("modelMatrix", d.model), ("normalMatrix", d.normal),
-                                    ("objectId", f32(d.item.index + 1)),
-                                    ("viewMatrix", np.asarray(cam.view, np.float32).T.tobytes()),
-                                    ("projectionMatrix",
-                                     np.asarray(cam.projection, np.float32).T.tobytes())):
-                u = prog.uniforms.get(canonical)
-                if u is not None and u.name in glo:
-                    glo[u.name].write(data)
-            ctx.vertex_array(glo, [(gpu._vbos[d.item.mesh.key], "3f 12x",
-                                    prog.attributes[0])]).render(moderngl.TRIANGLES)
-        fbo.read_into(fbuf, components=1, dtype="f4", alignment=1)
-        out: np.ndarray = np.rint(fbuf[::-1, :, 0]).astype(np.int32) - 1
-        return out
-
-    def old_frame() -> np.ndarray:
-        r.render(W, H)
-        return old_pass()
-
-    slack = sphere_expectations(r.scene, W, H)
-    names = r.scene.node_names
-    ids_old = old_frame()
-    labels = r.render(W, H, labels=True).labels
-    assert labels is not None
-    same = bool((ids_old == labels[::-1].astype(np.int32) - 1).all())
-    agree = phase1_measure(ids_old, names, round_slack=slack) == measurer(labels)
-    colour = median_ms(lambda: r.render(W, H), reps)
-    old_id = median_ms(old_frame, reps) - colour
-    new_id = median_ms(lambda: r.render(W, H, labels=True), reps) - colour
-    old_m = median_ms(lambda: phase1_measure(ids_old, names, round_slack=slack), reps)
-    new_m = median_ms(lambda: measurer(labels), reps)
-    fbo.release()
-    r.close()
-    return [scene.stem, f"{colour:.1f}", f"{old_id:.1f} + {old_m:.1f} = {old_id + old_m:.1f}",
-            f"{new_id:.1f} + {new_m:.1f} = {new_id + new_m:.1f}",
-            f"{(old_id + old_m) / (new_id + new_m):.1f}×", "yes" if same and agree else "NO"]
-
 
 # ---- jobs and LP_NUM_THREADS ---------------------------------------------------------------------
 def jobs_levers(scenes: Sequence[Path], out: Path, reps: int, copies: int) -> list[list[str]]:
@@ -243,8 +150,8 @@ def resolve_levers(reps: int) -> list[list[str]]:
 
 
 def cache_levers(scenes: Sequence[Path], out: Path) -> list[list[str]]:
-    """The workload with 4× MSAA and the check (every size: an MSAA, a resolved and an id
-    framebuffer, 15 in all) through one in-process worker, twice each: with phase 1's bound of
+    """The workload with 4× MSAA and the check (every size: an MSAA and a resolved
+    framebuffer) through one in-process worker, twice each: with phase 1's bound of
     6 framebuffers (each frame then makes its framebuffers afresh) and with today's."""
     import json
 
@@ -352,13 +259,7 @@ def main(argv: list[str] | None = None) -> None:
 
 def run(scenes: Sequence[Path], out: Path, quick: bool) -> None:
     reps = 5 if quick else 15
-    shipped = sorted((ROOT / "scenes").glob("*.json"))
     sections: list[tuple[str, list[str], Callable[[], list[list[str]]]]] = [
-        ("the resolution check at 1920×1080: phase 1 (float id target, conversion, "
-         "histograms) vs now (uint16 id target, runs); ms, median",
-         ["scene", "colour pass + readback", "phase 1: id pass + measures",
-          "now: id pass + measures", "speed-up", "same ids and measures"],
-         lambda: check_levers(shipped, reps)),
         ("--jobs 2 and LP_NUM_THREADS (whole runs, --no-check, median; the longer batch: "
          f"the shipped scenes and {4 if quick else 40} sphere variants)",
          ["run", "wall", "vs 1 process"],

@@ -1,473 +1,665 @@
-"""The silhouette measures and the cross-size comparison, on id maps drawn by hand here.
+"""The resolution check: every vertex the colour pass drew lands where the geometry puts it.
 
-No OpenGL: the maps are rasterised in this file from analytic shapes with GL's rule (a
-pixel belongs to a shape iff its centre is inside), so the expected measures come from the
-geometry, not from the renderer.
+- ``expectation.expected`` against a second implementation (pyglm's lookAt, glm's
+  perspective and glm's model transforms, as a P·V·M chain plus the viewport transform), a
+  case worked out by hand, and the documented ``up`` ∥ forward fallback;
+- on real GL: the shipped scenes at sizes from 1x1 to 4096x2160 pass; the old check's false
+  positives and other awkward but correct frames pass;
+- the classic projection and viewport mistakes, patched into the renderer
+  (tests/check_scenes.py), are each caught at every size they change, naming every body;
+- stale frames in an output folder are refused; shards merged in one folder give the
+  verdicts of one run; reports hold no NaN or infinity.
 """
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Callable
+import shutil
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
-from conftest import SCENES, minimal_scene
-from hypothesis import example, given, settings
+from check_scenes import (
+    COLOR_ONLY,
+    MUTATIONS,
+    Scene,
+    bodies,
+    changes,
+    false_positives,
+    mutated,
+    sample_scenes,
+    scene,
+    strict_json,
+    write_scenes,
+)
+from conftest import ROOT, SCENES, scene_dict
+from hypothesis import given, settings
 from hypothesis import strategies as st
+from pyglm import glm
+from reference import world_matrices
 
-from batchrender import api
-from batchrender.meshes import MeshData, MeshLibrary, uv_sphere
-from batchrender.records import ROUNDNESS, Failure
-from batchrender.resolution_check import compare, evaluate
-from batchrender.scene import BuiltinMesh
-from batchrender.silhouettes import Silhouette, measure
-from batchrender.spheres import mesh_sphere, scene_spheres, sphere_ellipse, sphere_expectations
-from batchrender.tolerances import POSITION_PX
+from batchrender import api, cli
+from batchrender.batch import run_batch
+from batchrender.errors import LimitExceeded
+from batchrender.expectation import basis, expected
+from batchrender.frame_check import BodyMeasure, FrameChecker
+from batchrender.outdir import gather
+from batchrender.records import EXTENT, POSITION, BatchResult, SceneRecord
+from batchrender.render import SceneRenderer
+from batchrender.resolution_check import check_scenes, evaluate
+from batchrender.scene import Camera
 
-Inside = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-def raster(w: int, h: int, shapes: list[Inside]) -> np.ndarray:
-    """(h, w) int32 id map: pixel centres in units of H from the centre, y up (the check's
-    convention); shape k covers a pixel when ``inside(x, y)`` holds there (later ones on
-    top), -1 elsewhere."""
-    cols, rows = np.meshgrid(np.arange(w), np.arange(h))
-    x = (cols + 0.5 - w / 2) / h
-    y = (h / 2 - (rows + 0.5)) / h
-    ids = np.full((h, w), -1, np.int32)
-    for k, inside in enumerate(shapes):
-        ids[inside(x, y)] = k
-    return ids
+SHIPPED = sorted(p.name for p in SCENES.glob("*.json"))
 
 
-def ellipse(cx: float, cy: float, a: float, b: float, deg: float, sx: float = 1.0) -> Inside:
-    """Semi-axes a (at ``deg`` from +x) and b, centre (cx, cy), units of H; ``sx`` stretches
-    the whole picture horizontally (a deliberately wrong aspect)."""
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-
-    def inside(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        u, v = x / sx - cx, y - cy
-        p, q = u * c + v * s, -u * s + v * c
-        return np.asarray((p / a) ** 2 + (q / b) ** 2 <= 1.0)
-
-    return inside
+def cam(eye: Any, target: Any, up: Any = (0, 1, 0), fov_y: float = 60.0) -> Camera:
+    return Camera(eye=tuple(eye), target=tuple(target), up=tuple(up), fov_y=fov_y,
+                  near=0.1, far=100.0)
 
 
-def rectangle(cx: float, cy: float, a: float, b: float, deg: float) -> Inside:
-    """Half-sides a (at ``deg`` from +x) and b: corners of 90°."""
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-
-    def inside(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        u, v = x - cx, y - cy
-        return np.asarray((np.abs(u * c + v * s) <= a) & (np.abs(-u * s + v * c) <= b))
-
-    return inside
+def where(camera: Camera, points: Any, width: int, height: int,
+          world: np.ndarray | None = None, eye_relative: bool = True) -> Any:
+    return expected(basis(camera), np.eye(4) if world is None else world,
+                    np.asarray(points, np.float32), width, height, eye_relative=eye_relative)
 
 
-# ---- measure, by hand ------------------------------------------------------------------------
-def test_rectangle_measured_by_hand() -> None:
-    # 10 × 8 frame, H = 8: a pixel is 1/8 = 0.125 units of H; the centre is at pixel edge (5, 4)
-    ids = np.full((8, 10), -1, np.int32)
-    ids[1:3, 2:6] = 0  # rows 1–2, columns 2–5: a 4 × 2 px rectangle
-    ids[4:7, 9] = 3  # on the right border
-    (r, b) = measure(ids, ["box", "g1", "g2", "edge"])
-    assert (r.index, r.name, r.inside, r.pixels) == (0, "box", True, 8)
-    assert r.area == pytest.approx(8 / 64)
-    # pixel edges: columns 2 … 6 → x = (2 − 5)/8, (6 − 5)/8; rows 1 … 3 → y = (4 − 3)/8, (4 − 1)/8
-    assert r.bbox == pytest.approx((-0.375, 0.125, 0.125, 0.375))
-    # centres 2.5 … 5.5 → mean 4 → x = −1/8; rows 1.5, 2.5 → mean 2 → y = 2/8
-    assert r.centroid == pytest.approx((-0.125, 0.25))
-    # a uniform w × h rectangle has variance w²/12: the equivalent ellipse's semi-axes are
-    # 2·√(w²/12) = w/√3; here 4/√3 and 2/√3 px, over H = 8
-    assert r.major == pytest.approx(4 / math.sqrt(3) / 8)
-    assert r.minor == pytest.approx(2 / math.sqrt(3) / 8)
-    assert r.angle == pytest.approx(0.0)
-    assert r.perimeter == pytest.approx(12 / 8)  # 2·(4 + 2) pixel edges
-    assert r.round_slack is None
-    assert (b.index, b.name, b.inside) == (3, "edge", False)
-    # 3 × 1 column: tall, so the major axis is vertical
-    assert b.angle == pytest.approx(90.0)
-    assert b.perimeter == pytest.approx(8 / 8)  # 2·(3 + 1), the frame's edge included
+# ---- the expectation, by hand ----------------------------------------------------------------
+def test_expected_worked_out_by_hand() -> None:
+    # eye E = (0, 0, 5) looking at the origin, up (0, 1, 0), fov_y 90°, a 2 × 2 frame.
+    #   f = (0, 0, −1);  s = f × up = (0·0 − (−1)·1, (−1)·0 − 0·0, 0·1 − 0·0) = (1, 0, 0);
+    #   u = s × f = (0·(−1) − 0·0, 0·0 − 1·(−1), 1·0 − 0·0) = (0, 1, 0);
+    #   c = 1 / tan(45°) = 1, aspect 2/2 = 1.
+    # p = (1, 0, 0): d = p − E = (1, 0, −5), depth w = f·d = 5, s·d = 1, u·d = 0:
+    #   x_ndc = c·1 / (1·5) = 1/5, y_ndc = 0  →  X = (1/5 + 1)·2/2 = 1 + 1/5 = 1.2, Y = 1.
+    # p = (0, 1, 0): likewise (1, 1.2).  p = (1, 1, 4): d = (1, 1, −1), w = 1, ndc (1, 1):
+    #   the top-right corner (2, 2).  p = (−2, 0, −5): d = (−2, 0, −10), w = 10,
+    #   x_ndc = −0.2 → X = 0.8.  p = (0, 0, 6): d = (0, 0, 1), w = −1: behind the eye.
+    c = cam((0, 0, 5), (0, 0, 0), fov_y=90.0)
+    pts = [(1, 0, 0), (0, 1, 0), (1, 1, 4), (-2, 0, -5), (0, 0, 0)]
+    e = where(c, pts, 2, 2)
+    assert e.window == pytest.approx(np.array(
+        [(1.2, 1.0), (1.0, 1.2), (2.0, 2.0), (0.8, 1.0), (1.0, 1.0)]), abs=1e-12)
+    assert e.depth == pytest.approx([5, 5, 1, 10, 5], abs=1e-12)
+    assert where(c, [(0, 0, 6)], 2, 2).depth == pytest.approx([-1.0])
+    # a 4 × 2 frame (aspect 2): x_ndc = 1/5 / 2 = 0.1 → X = 1.1 · 4/2 = 2.2; y unchanged
+    assert where(c, [(1, 0, 0), (0, 1, 0)], 4, 2).window == pytest.approx(
+        np.array([(2.2, 1.0), (2.0, 1.2)]), abs=1e-12)
+    # fov_y 60°: c = 1/tan(30°) = √3, so x_ndc = √3/5 and X = 1 + √3/5 on the 2 × 2 frame
+    e60 = where(cam((0, 0, 5), (0, 0, 0), fov_y=60.0), [(1, 0, 0)], 2, 2)
+    assert e60.window[0] == pytest.approx((1 + math.sqrt(3) / 5, 1.0), abs=1e-12)
+    # the slack is never below 1e-3 px (and here, float32 rounding of numbers ~5, that floor)
+    assert e.slack == pytest.approx([1e-3] * 5)
+    # the float32 ("naive") mode differs only in its slack
+    naive = where(c, pts, 2, 2, eye_relative=False)
+    assert np.array_equal(naive.window, e.window) and (naive.slack >= 1e-3).all()
 
 
-def test_orientation_is_counter_clockwise_with_y_up() -> None:
-    ids = np.full((40, 40), -1, np.int32)
-    for i in range(5, 35):
-        ids[i, i] = 0  # top-left to bottom-right: in y-up coordinates it falls, −45°
-        ids[i, 39 - i] = 1  # bottom-left to top-right: +45°
-    falling, rising = measure(ids, ["a", "b"])
-    assert falling.angle == pytest.approx(-45.0)
-    assert rising.angle == pytest.approx(45.0)
+# ---- the expectation against pyglm --------------------------------------------------------------
+def dperspective(fov_y_deg: float, aspect: float, near: float, far: float) -> Any:
+    """glm::perspective (perspectiveRH_NO) in double precision: pyglm's own returns float32
+    only, so its layout is written out here and held to pyglm's to float32 precision by
+    :func:`test_double_perspective_is_glms`. glm indexes ``m[column, row]``."""
+    t = math.tan(math.radians(fov_y_deg) / 2.0)
+    m = glm.dmat4(0.0)
+    m[0, 0] = 1.0 / (aspect * t)
+    m[1, 1] = 1.0 / t
+    m[2, 2] = -(far + near) / (far - near)
+    m[2, 3] = -1.0
+    m[3, 2] = -(2.0 * far * near) / (far - near)
+    return m
 
 
-def test_rotated_ellipse_and_disc() -> None:
-    h = w = 400
-    ids = raster(w, h, [ellipse(-0.2, 0.1, 60 / h, 20 / h, 30.0),
-                        ellipse(0.2, 0, 40 / h, 40 / h, 0)])
-    e, disc = measure(ids, ["e", "disc"])
-    # rasterisation moves an outline by < 1 px, so the equivalent-ellipse axes by < 1 px
-    assert e.major * h == pytest.approx(60, abs=0.5)
-    assert e.minor * h == pytest.approx(20, abs=0.5)
-    assert e.angle == pytest.approx(30.0, abs=0.5)
-    assert e.centroid == pytest.approx((-0.2, 0.1), abs=0.2 / h)
-    assert e.area == pytest.approx(math.pi * 60 * 20 / h**2, rel=0.02)
-    assert disc.major * h == pytest.approx(40, abs=0.3)
-    assert disc.minor * h == pytest.approx(40, abs=0.3)
-    assert disc.major / disc.minor == pytest.approx(1.0, abs=0.01)
-
-
-def straightforward(ids: np.ndarray) -> dict[int, tuple[float, ...]]:
-    """The measures by their definitions, pixel by pixel (slow, obviously right): node →
-    (pixels, x0, y0, x1, y1, cx, cy, vxx, vyy, vxy, inside, cracks), units of H."""
-    h, w = ids.shape
-    out = {}
-    for i in np.unique(ids[ids >= 0]):
-        rows, cols = np.nonzero(ids == i)
-        x = (cols + 0.5 - w / 2) / h  # pixel centres
-        y = (h / 2 - (rows + 0.5)) / h
-        cov = np.cov(np.stack([x, y]), bias=True) + np.eye(2) / (12 * h * h)
-        padded = np.pad(ids == i, 1)  # the frame's edge counts as a different label
-        cracks = (np.sum(padded[:, 1:] != padded[:, :-1])
-                  + np.sum(padded[1:, :] != padded[:-1, :]))
-        inside = rows.min() > 0 and cols.min() > 0 and rows.max() < h - 1 and cols.max() < w - 1
-        out[int(i)] = (len(rows), (cols.min() - w / 2) / h, (h / 2 - rows.max() - 1) / h,
-                       (cols.max() + 1 - w / 2) / h, (h / 2 - rows.min()) / h, x.mean(),
-                       y.mean(), cov[0, 0], cov[1, 1], cov[0, 1], inside, cracks / h)
-    return out
+def as_numpy(m: Any) -> np.ndarray:
+    """A glm matrix in math order (rows), checked on a translation."""
+    a = np.array(m, np.float64)
+    probe = np.array(glm.translate(glm.dmat4(1.0), glm.dvec3(1, 2, 3)), np.float64)
+    assert probe[:3, 3].tolist() == [1, 2, 3]  # numpy's view of a glm matrix: math order
+    return a
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.integers(1, 40), st.integers(1, 40), st.integers(1, 30), st.integers(0, 2**31),
-       st.sampled_from([(1 << 21, 1 << 23), (7, 5)]))
-def test_measure_equals_the_definitions(h: int, w: int, labels: int, seed: int,
-                                        limits: tuple[int, int]) -> None:
-    # random overlapping rectangles of random labels; the second `limits` forces many bands
-    # of rows (7 pixels each) and chunks of node indices (5 cells) through measure
-    rng = np.random.default_rng(seed)
-    ids = np.full((h, w), -1, np.int32)
-    for _ in range(labels):
-        r0, c0 = rng.integers(0, h), rng.integers(0, w)
-        dr, dc = rng.integers(1, h + 1), rng.integers(1, w + 1)
-        ids[r0:r0 + dr, c0:c0 + dc] = rng.integers(0, labels)
-    import batchrender.silhouettes as silhouettes
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(silhouettes, "BAND_PIXELS", limits[0])
-        mp.setattr(silhouettes, "CHUNK_CELLS", limits[1])
-        got = {s.index: s for s in measure(ids, [f"n{i}" for i in range(labels)])}
-    want = straightforward(ids)
-    assert set(got) == set(want)
-    for i, (n, x0, y0, x1, y1, cx, cy, vxx, vyy, vxy, inside, cracks) in want.items():
-        s = got[i]
-        assert (s.pixels, s.inside, s.name) == (n, inside, f"n{i}")
-        assert s.bbox == pytest.approx((x0, y0, x1, y1), abs=1e-12)
-        assert s.centroid == pytest.approx((cx, cy), abs=1e-12)
-        assert s.perimeter == pytest.approx(cracks, abs=1e-12)
-        lam = np.linalg.eigvalsh([[vxx, vxy], [vxy, vyy]])  # ascending
-        assert (s.minor, s.major) == pytest.approx(tuple(2 * np.sqrt(lam)), abs=1e-9)
-        if lam[1] - lam[0] > 1e-9 / (h * h):  # an orientation exists
-            u = np.linalg.eigh([[vxx, vxy], [vxy, vyy]])[1][:, 1]  # the major axis
-            want_deg = math.degrees(math.atan2(u[1], u[0]))
-            d = (s.angle - want_deg) % 180.0
-            assert min(d, 180.0 - d) < 1e-6
+@given(st.floats(1.0, 179.0), st.floats(0.01, 100.0), st.floats(1e-4, 10.0),
+       st.floats(2.0, 1e5))
+def test_double_perspective_is_glms(fov: float, aspect: float, near: float,
+                                    ratio: float) -> None:
+    far = near * ratio
+    ours = as_numpy(dperspective(fov, aspect, near, far))
+    theirs = as_numpy(glm.perspective(math.radians(fov), aspect, near, far))
+    # float32: a few ulps (far − near rounds too; the depth row is not what is compared)
+    assert ours == pytest.approx(theirs, rel=1e-5, abs=1e-30)
+    assert np.count_nonzero(ours) == 5
 
 
-def test_empty_and_unknown_names() -> None:
-    assert measure(np.full((4, 4), -1, np.int32), ["a"]) == []
-    (s,) = measure(np.full((4, 4), 5, np.int32), ["a"])
-    assert s.name == "#5" and not s.inside
+def vec(lo: float, hi: float) -> st.SearchStrategy[tuple[float, float, float]]:
+    f = st.floats(lo, hi, allow_nan=False)
+    return st.tuples(f, f, f)
 
 
-def test_silhouette_round_trips_through_json() -> None:
-    ids = raster(64, 48, [ellipse(0, 0, 0.2, 0.1, 10)])
-    (s,) = measure(ids, ["x"], round_slack={0: 0.001})
-    import json
+@st.composite
+def cameras(draw: st.DrawFn) -> dict[str, Any]:
+    eye = np.array(draw(vec(-20, 20)))
+    target = np.array(draw(vec(-5, 5)))
+    if np.linalg.norm(target - eye) < 0.5:
+        target = eye + np.array([0.0, 0.0, -1.0])
+    f = (target - eye) / np.linalg.norm(target - eye)
+    up = np.array(draw(vec(-1, 1)))
+    if np.linalg.norm(np.cross(f, up)) < 1e-3 * max(np.linalg.norm(up), 1e-3):
+        up = np.eye(3)[int(np.argmin(np.abs(f)))]  # at least 54° from f
+    return {"eye": eye, "target": target, "up": up, "fov": draw(st.floats(1.0, 170.0)),
+            "w": draw(st.integers(1, 4096)), "h": draw(st.integers(1, 4096))}
 
-    back = Silhouette.from_dict(json.loads(json.dumps(s.as_dict())))
-    assert back == s
+
+@st.composite
+def models(draw: st.DrawFn) -> Any:
+    """glm.translate · glm.rotate · glm.scale (the course's order), in double precision."""
+    t = draw(vec(-5, 5))
+    axis = draw(vec(-1, 1))
+    if max(abs(a) for a in axis) < 0.1:
+        axis = (0.0, 0.0, 1.0)
+    angle = draw(st.floats(-360, 360))
+    s = [m * sg for m, sg in zip(draw(vec(0.1, 3.0)), draw(st.tuples(*[st.sampled_from(
+        [-1, 1])] * 3)), strict=True)]
+    one = glm.dmat4(1.0)
+    return (glm.translate(one, glm.dvec3(*t)) * glm.rotate(one, math.radians(angle),
+                                                             glm.dvec3(*axis))
+            * glm.scale(one, glm.dvec3(*s)))
 
 
-# ---- compare ------------------------------------------------------------------------------------
-def by_size(shapes: list[Inside], sizes: list[tuple[int, int]], names: list[str],
-            stretch_at: dict[tuple[int, int], list[Inside]] | None = None,
-            ) -> dict[str, list[Silhouette]]:
+@settings(max_examples=150, deadline=None)
+@given(cameras(), models(), st.lists(vec(-1, 1), min_size=1, max_size=8), st.booleans())
+def test_expected_agrees_with_glm(c: dict[str, Any], model: Any, pts: list[Any],
+                                  relative: bool) -> None:
+    w, h = c["w"], c["h"]
+    p32 = np.array(pts, np.float32)
+    view = glm.lookAt(glm.dvec3(*c["eye"]), glm.dvec3(*c["target"]), glm.dvec3(*c["up"]))
+    pv = dperspective(c["fov"], w / h, 0.1, 100.0) * view * model
+    camera = cam(c["eye"], c["target"], c["up"], c["fov"])
+    e = expected(basis(camera), as_numpy(model), p32, w, h, eye_relative=relative)
+    for k, p in enumerate(p32.astype(np.float64)):
+        clip = pv * glm.dvec4(*p, 1.0)
+        dist = float(np.linalg.norm(as_numpy(model)[:3, :3] @ p + as_numpy(model)[:3, 3]
+                                    - c["eye"]))
+        # both subtract the eye from numbers up to ~30: float64 leaves ~1e-14 absolute
+        size = dist + float(np.linalg.norm(c["eye"])) + 10.0
+        assert e.depth[k] == pytest.approx(clip.w, rel=1e-9, abs=1e-12 * size)
+        if clip.w <= max(1e-3 * dist, 0.01):
+            continue  # behind the eye or nearly in its plane: no window position to compare
+        x = (clip.x / clip.w + 1.0) * w / 2.0  # glViewport(0, 0, w, h)
+        y = (clip.y / clip.w + 1.0) * h / 2.0
+        scale = abs(x) + abs(y) + w + h
+        assert abs(e.window[k, 0] - x) <= 1e-9 * scale, (k, e.window[k], (x, y))
+        assert abs(e.window[k, 1] - y) <= 1e-9 * scale, (k, e.window[k], (x, y))
+        assert math.isfinite(e.slack[k]) and e.slack[k] >= 1e-3
+
+
+@pytest.mark.parametrize(("eye", "target", "up", "axis"), [
+    # straight down −y with up +y: |f| = (0, 1, 0), x and z tie, x first
+    ((0, 5, 0), (0, 0, 0), (0, 1, 0), (1, 0, 0)),
+    ((0, 5, 0), (0, 0, 0), (0, -3, 0), (1, 0, 0)),  # antiparallel up: parallel too
+    ((1, 2, -4), (1, 2, 3), (0, 0, 2), (1, 0, 0)),  # along +z: x and y tie, x first
+    ((0, 0, 0), (3, 3, 0), (1, 1, 0), (0, 0, 1)),  # along (1, 1, 0): z the least aligned
+    ((0, 0, 0), (-1, 2, -3), (2, -4, 6), (1, 0, 0)),  # |f| ∝ (1, 2, 3): x
+    ((0, 0, 0), (-3, 1, 2), (3, -1, -2), (0, 1, 0)),  # |f| ∝ (3, 1, 2): y
+    ((0, 0, 0), (1e-13, 4, 0), (0, 1, 0), (0, 0, 1)),  # parallel within 1e-9: z by a hair
+    ((0, 5, 0), (0, 0, 0), (-1e-6, 1, 0), (-1e-6, 1, 0)),  # 1e-6 off: kept (right = −z)
+])
+def test_up_parallel_to_the_view_falls_back_to_the_least_aligned_axis(
+        eye: Any, target: Any, up: Any, axis: Any) -> None:
+    # docs/scene-format.md: when up ∥ the view, "the world axis least aligned with the view
+    # direction (x before y before z on ties) replaces it"; glm.lookAt with that axis as up
+    # is the second implementation
+    rng = np.random.default_rng(7)
+    pts = (np.asarray(target, np.float64) + rng.uniform(-1, 1, (20, 3))).astype(np.float32)
+    e = where(cam(eye, target, up), pts, 64, 48)
+    view = glm.lookAt(glm.dvec3(*eye), glm.dvec3(*target), glm.dvec3(*axis))
+    pv = dperspective(60.0, 64 / 48, 0.1, 100.0) * view
+    for k, p in enumerate(pts.astype(np.float64)):
+        clip = pv * glm.dvec4(*p, 1.0)
+        if clip.w > 1e-3:
+            want = ((clip.x / clip.w + 1) * 32, (clip.y / clip.w + 1) * 24)
+            assert e.window[k] == pytest.approx(want, rel=1e-9, abs=1e-9 * 64)
+
+
+def test_looking_straight_down_puts_plus_x_at_the_top() -> None:
+    # docs/scene-format.md: "looking straight down -y with up (0, 1, 0) therefore puts +x at
+    # the top of the image": f = (0, −1, 0), s = f × x̂ = (0, 0, 1), u = s × f = (1, 0, 0)
+    e = where(cam((0, 5, 0), (0, 0, 0)), [(1, 0, 0), (0, 0, 1)], 64, 48)
+    # fov 60°: c = √3, depth 5: (1, 0, 0) at y_ndc = √3/5, (0, 0, 1) at x_ndc = √3/5 / (4/3)
+    k = math.sqrt(3) / 5
+    assert e.window == pytest.approx(np.array([(32, (1 + k) * 24), ((1 + k * 0.75) * 32, 24)]),
+                                     abs=1e-9)
+
+
+# ---- evaluate over measures made by hand ---------------------------------------------------------
+def measure(index: int, name: str, extent: Any, *, slack: float = 1e-3, worst: float = 0.5,
+            vertices: int = 10, note: str = "") -> BodyMeasure:
+    return BodyMeasure(index, name, vertices, worst * slack, slack, worst,
+                       None if extent is None else tuple(extent), True,
+                       (1.0, 2.0), (1.0, 2.0 + worst * slack), note,
+                       extent_slack_px=slack)
+
+
+def test_extents_agree_within_the_two_frames_allowances() -> None:
+    # each drawn vertex is within its allowance (px) of the exact position, whose extent in
+    # units of H is the same at every size: an edge moves by at most the largest allowance
+    # among the extent's vertices, so two frames' extents may differ by
+    # slack_a / H_a + slack_b / H_b = 1e-3/48 + 2e-3/480 = 2.5e-5 H, and no more
+    tol = 1e-3 / 48 + 2e-3 / 480
+    base = (-0.2, -0.1, 0.15, 0.3)
+
+    def frames(dx1: float) -> dict[str, list[BodyMeasure]]:
+        moved = (base[0], base[1], base[2] + dx1, base[3])
+        return {"64x48": [measure(0, "a", base), measure(1, "b", (0, 0, 0.1, 0.1))],
+                "640x480": [measure(0, "a", moved, slack=2e-3),
+                            measure(1, "b", (0, 0, 0.1, 0.1), slack=2e-3)]}
+
+    ok = evaluate("s", frames(0.9 * tol))
+    assert ok.failures == [] and ok.compared == ["a", "b"] and ok.status == "passed"
+    assert ok.agreement["a"]["x1"]["tolerance"] == pytest.approx(tol, rel=1e-12)
+    assert ok.agreement["a"]["x1"]["difference"] == pytest.approx(0.9 * tol, rel=1e-9)
+    bad = evaluate("s", frames(1.1 * tol))
+    (f,) = bad.failures
+    assert (f.object, f.measure, f.detail, f.size_a, f.size_b) == ("a", EXTENT, "x1", "64x48",
+                                                                   "640x480")
+    assert (f.value_a, f.value_b) == pytest.approx((0.15, 0.15 + 1.1 * tol))
+    assert f.tolerance == pytest.approx(tol) and f.severity == pytest.approx(1.1)
+    assert bad.status == "failed" and "extent x1" in str(f) and "a" in str(f)
+
+
+def test_evaluate_position_failures_and_exclusions() -> None:
+    by_size = {
+        "64x48": [measure(0, "ball", (0, 0, 0.1, 0.1), worst=3.0),  # drawn wrong here
+                  measure(1, "ball", (0.2, 0, 0.3, 0.1)),  # a second "ball": told apart
+                  measure(2, "gone", None, worst=0.0, vertices=0, note="wholly behind the eye")],
+        "32x24": [measure(0, "ball", (0, 0, 0.1, 0.1)), measure(1, "ball", (0.2, 0, 0.3, 0.1)),
+                  measure(2, "gone", None, worst=0.0, vertices=0, note="wholly behind the eye")],
+    }
+    c = evaluate("s", by_size)
+    (f,) = c.failures
+    assert (f.object, f.measure, f.size_a, f.size_b) == ("ball#0", POSITION, "64x48", "64x48")
+    assert f.value_a == pytest.approx(3e-3) and f.tolerance == pytest.approx(1e-3)
+    assert "(1.00, 2.00)" in str(f) and "(1.00, 2.00)" in f.detail and "ball#0" in str(f)
+    assert c.measured == ["ball#0", "ball#1"] and c.excluded == {"gone": "wholly behind the eye"}
+    # a body drawn wrong at one size has no extent to compare there: only ball#1 is compared
+    assert c.compared == ["ball#1"]
+    assert c.positions["ball#0"]["64x48"]["ok"] is False
+    assert c.positions["ball#0"]["32x24"]["ok"] is True
+    # one size alone: the frame check still fails it, nothing is compared across sizes
+    one = evaluate("s", {"64x48": by_size["64x48"]})
+    assert [x.object for x in one.failures] == ["ball#0"] and one.compared == []
+
+
+# ---- on GL: correct frames pass ------------------------------------------------------------------
+def in_front(d: Scene, r: Any) -> dict[str, int]:
+    """Per drawn node, how many of its mesh's vertices lie in front of the eye (view depth
+    f·(p − eye) > 0), with world matrices composed by tests/reference.py (not batchrender)
+    and the camera taken from the JSON."""
+    worlds = world_matrices(d)
+    eye = np.asarray(d["camera"]["eye"], np.float64)
+    f = np.asarray(d["camera"]["target"], np.float64) - eye
+    f /= np.linalg.norm(f)
     out = {}
-    for w, h in sizes:
-        use = (stretch_at or {}).get((w, h), shapes)
-        out[f"{w}x{h}"] = measure(raster(w, h, use), names)
+    for it in r.items:
+        p = it.mesh.vertices[:, :3].astype(np.float64)
+        wm = worlds[it.index]
+        out[it.name] = int(np.count_nonzero((p @ wm[:3, :3].T + wm[:3, 3] - eye) @ f > 0))
     return out
 
 
-def test_same_picture_at_every_size_passes_and_keeps_every_measure() -> None:
-    shapes = [ellipse(-0.15, 0.05, 0.08, 0.04, 20), rectangle(0.15, -0.1, 0.06, 0.1, -35),
-              ellipse(0.0, 0.3, 0.05, 0.05, 0)]
-    sizes = [(160, 120), (320, 240), (480, 270), (300, 300)]
-    res = by_size(shapes, sizes, ["e", "r", "disc"])
-    check = evaluate("s", res)
-    assert check.failures == [] and compare("s", res) == []
-    assert check.compared == ["e", "r", "disc"] and check.status == "passed"
-    # the report keeps every measure's worst pair, its difference and its tolerance
-    area = check.agreement["e"]["area"]
-    assert set(area) >= {"sizes", "values", "difference", "tolerance", "ok"}
-    assert area["difference"] <= area["tolerance"]
-    assert check.agreement["disc"]["angle"]["tolerance"] is None  # round: no orientation
-    assert check.agreement["r"]["angle"]["tolerance"] is not None
+def size_of(z: str) -> tuple[int, int]:
+    w, h = z.split("x")
+    return int(w), int(h)
 
 
-@pytest.mark.parametrize("stretch", [4 / 3, 3 / 4, 16 / 9 / (4 / 3)],
-                         ids=["4:3-fixed-at-square", "4:3-fixed-at-portrait", "16:9-vs-4:3"])
-def test_a_stretched_frame_is_caught_with_a_full_message(stretch: float) -> None:
-    # centred: a horizontal stretch by s moves both x edges by |s − 1| × the half-width
-    # (≈ 0.077 H at 20°): at least 0.25 · 0.077 · 240 ≈ 4.6 px, over the 1.5 px tolerance
-    shapes = [ellipse(0.0, 0.05, 0.08, 0.05, 20)]
-    wrong = [ellipse(0.0, 0.05, 0.08, 0.05, 20, sx=stretch)]
-    res = by_size(shapes, [(320, 240), (300, 300)], ["ball"], {(300, 300): wrong})
-    fails = compare("lecture", res)
-    measures = {f.measure for f in fails}
-    assert {"x0", "x1", "major"} <= measures
-    assert "cx" not in measures and "y0" not in measures  # only what a stretch changes
-    f = next(f for f in fails if f.measure == "x1")
-    text = str(f)
-    for part in ("lecture", "ball", "320x240", "300x300", "x1", f"{f.value_a:.5g}",
-                 f"{f.value_b:.5g}", f"{f.tolerance:.3g}"):
-        assert part in text, (part, text)
-    assert f.tolerance == pytest.approx(POSITION_PX / 240)  # 1.5 px of the smaller frame
-    assert abs(f.value_a - f.value_b) > f.tolerance and f.severity > 1
-
-
-def test_only_bodies_inside_at_every_size_are_compared() -> None:
-    shapes = [ellipse(0, 0, 0.1, 0.1, 0), ellipse(0.55, 0, 0.1, 0.1, 0),
-              ellipse(0.9, 0, 0.1, 0.1, 0)]
-    # x spans ±W/2H: ±0.667 at 320x240, ±0.542 at 260x240, ±1.333 at 640x240. "side"
-    # (x ∈ [0.45, 0.65]) is cut at 260x240; "far" ([0.8, 1.0]) shows only at 640x240
-    res = by_size(shapes, [(320, 240), (260, 240), (640, 240)], ["mid", "side", "far"])
-    check = evaluate("s", res)
-    assert check.compared == ["mid"]
-    assert check.excluded["side"] == "touches the frame's edge at 260x240"
-    assert check.excluded["far"] == "not visible at 260x240, 320x240"
-    # a body cut at one size would "fail" every measure there — which is why it is left out
-    assert check.failures == []
-
-
-def test_repeated_names_are_told_apart() -> None:
-    res = by_size([ellipse(-0.2, 0, 0.05, 0.05, 0), ellipse(0.2, 0, 0.05, 0.05, 0)],
-                  [(160, 120), (320, 240)], ["ball", "ball"])
-    assert evaluate("s", res).compared == ["ball#0", "ball#1"]
-
-
-def test_roundness_of_a_centred_sphere() -> None:
-    def frames(b: float) -> dict[str, list[Silhouette]]:
-        return {f"{w}x{h}": measure(raster(w, h, [ellipse(0, 0, 0.2, b, 0)]), ["sun"],
-                                    round_slack={0: 0.0}) for w, h in [(320, 240), (240, 320)]}
-
-    ok = evaluate("s", frames(0.2))
-    assert ok.failures == [] and set(ok.roundness["sun"]) == {"320x240", "240x320"}
-    # semi-axes 0.2 and 0.19 H: 2.4 px apart at H = 240 and 3.2 px at H = 320, more than the
-    # 1.5 px tolerance — a 5 % squeeze is caught at both sizes …
-    bad = [f for f in compare("s", frames(0.19)) if f.measure == ROUNDNESS]
-    assert {f.size_a for f in bad} == {"320x240", "240x320"}
-    assert all(f.size_a == f.size_b and f.value_b == 1.0 for f in bad)
-    # … while 0.2 vs 0.197 (0.7 px and 1.0 px) is within it
-    assert compare("s", frames(0.197)) == []
-    assert "not round" in str(bad[0]) and "sun" in str(bad[0])
-
-
-def test_failure_str_names_everything() -> None:
-    f = Failure("sc", "obj", "640x480", "1920x1080", "area", 0.1, 0.2, 0.003)
-    s = str(f)
-    assert all(p in s for p in ("sc", "obj", "640x480", "1920x1080", "area", "0.1", "0.2",
-                                "0.003"))
-    assert f.as_dict()["text"] == s
-
-
-# The tolerance derivation, as a property: any ellipse or rotated rectangle (corners of 90°)
-# drawn at any two sizes agrees within the stated tolerances, and the same shape stretched
-# horizontally as a projection with its aspect fixed at 4:3 would draw it does not.
-def shapes_inside(min_axis: float, max_axis: float, max_x: float) -> st.SearchStrategy[Inside]:
-    """Ellipses and rotated rectangles that stay within |x| ≤ max_x, |y| ≤ 0.45 (units of H)."""
-    return st.builds(
-        lambda cx, cy, a, b, deg, rect: (rectangle if rect else ellipse)(cx, cy, a, b, deg),
-        st.floats(-(max_x - max_axis * 1.5), max_x - max_axis * 1.5),
-        st.floats(-(0.45 - max_axis * 1.5), 0.45 - max_axis * 1.5),
-        st.floats(min_axis, max_axis), st.floats(min_axis, max_axis),
-        st.floats(-90, 90), st.booleans())
-
-
-NORMAL = [(64, 48), (160, 120), (320, 240), (480, 270), (270, 480), (300, 300)]
-
-
-@settings(max_examples=60, deadline=None)
-@given(shapes_inside(0.03, 0.12, 0.28), st.sampled_from(NORMAL), st.sampled_from(NORMAL))
-def test_rasterisation_stays_within_tolerance(shape: Inside, size_a: tuple[int, int],
-                                              size_b: tuple[int, int]) -> None:
-    # |x| ≤ 0.28 is inside the narrowest of these frames (270x480 spans ±0.281)
-    check = evaluate("s", by_size([shape], sorted({size_a, size_b}), ["s"]))
+@pytest.mark.gl
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_scenes_land_where_the_geometry_says(gpu: Any, name: str) -> None:
+    r = api.load(SCENES / name)
+    names = bodies(scene_dict(name))
+    front = in_front(scene_dict(name), r)
+    renderer = SceneRenderer(gpu, r)
+    checker = FrameChecker(r)
+    by_size: dict[str, Any] = {}
+    sizes = ["1x1", "16x16", "7x3", "3x7", *r.scene.render.sizes, "4096x2160"]
+    try:
+        for z in sizes:
+            w, h = size_of(z)
+            try:
+                renderer.check_size(w, h)
+            except LimitExceeded:
+                assert z == "4096x2160"  # only the largest may exceed a context's limits
+                continue
+            frame = renderer.render(w, h, capture=True)
+            assert gpu.ctx.error == "GL_NO_ERROR", (z, gpu.ctx.error)
+            cap = frame.capture
+            assert cap is not None and cap.skipped == ()
+            k = frame.supersample
+            assert (cap.width, cap.height) == (w * k, h * k)
+            assert all(d.viewport == (0, 0, w * k, h * k) for d in cap.draws)
+            measures = checker(cap, k)
+            assert [m.name for m in measures] == names
+            for m in measures:
+                assert m.ok, (z, m)
+                # every vertex in front of the eye compared (the orrery's floor reaches
+                # behind it: 3 of its 6)
+                assert m.vertices == front[m.name] > 0 and m.note == "", (z, m)
+                # the float32 allowance stays far below a half-pixel shift
+                assert 1e-3 <= m.slack_px < 0.1, (z, m)
+            by_size[z] = measures
+    finally:
+        renderer.close()
+    assert gpu.ctx.error == "GL_NO_ERROR"
+    check = evaluate(name, by_size)
     assert check.failures == [], [str(f) for f in check.failures]
-    assert check.compared == ["s"] or size_a == size_b
+    assert check.measured == names and check.compared == names
+    assert set(check.sizes) == set(by_size)
 
 
-@settings(max_examples=30, deadline=None)
-@given(shapes_inside(0.008, 0.03, 0.05), st.sampled_from([(40, 400), (400, 40), (64, 48)]))
-@example(rectangle(0.0, 0.328125, 0.008, 0.02734375, 6.0), (64, 48))  # a sliver, found once
-def test_rasterisation_within_tolerance_at_extreme_sizes(shape: Inside,
-                                                         size: tuple[int, int]) -> None:
-    # 40x400 spans x ∈ ±0.05; at 400x40 a body is 0.6 – 2.4 px across: compared when ≥ 2 px
-    check = evaluate("s", by_size([shape], [(40, 400), size, (300, 300)], ["s"]))
-    assert check.failures == [], [str(f) for f in check.failures]
-    why = check.excluded.get("s", "")
-    assert check.compared == ["s"] or why.startswith(("too thin", "not visible")), why
+def strict_outputs(out: Path) -> dict[str, Any]:
+    """report.json and every frame record under ``out``, parsed strictly (no NaN/inf)."""
+    for f in out.glob("*/*.json"):
+        strict_json(f)
+    report: dict[str, Any] = strict_json(out / "report.json")
+    return report
 
 
-def test_bodies_too_thin_for_the_bound_are_excluded_with_the_reason() -> None:
-    # 0.77 px wide at 64x48, tilted 6°: its top rows fall between pixel centres (y1 off by
-    # 2 px against 1.5 allowed), so it is not compared, and the report says why and where
-    sliver = rectangle(0.0, 0.328125, 0.008, 0.02734375, 6.0)
-    sizes = [(40, 400), (64, 48), (300, 300)]
-    check = evaluate("s", by_size([sliver], sizes, ["s"]))
-    assert check.failures == [] and check.compared == []
-    assert check.excluded["s"].startswith("too thin to measure (under 2 px across) at 64x48")
-    # the same bar twice as wide is compared, and agrees
-    bar = rectangle(0.0, 0.328125, 0.016, 0.02734375, 6.0)
-    check = evaluate("s", by_size([bar], sizes, ["s"]))
-    assert check.compared == ["s"] and check.failures == []
+def batch(gpu: Any, folder: Path, scenes: dict[str, Scene], **kw: Any) -> BatchResult:
+    files = write_scenes(folder, scenes)
+    result = run_batch(files, folder / "out", gpu=gpu, **kw)
+    assert gpu.ctx.error == "GL_NO_ERROR"
+    strict_outputs(folder / "out")
+    return result
 
 
-@settings(max_examples=30, deadline=None)
-@given(shapes_inside(0.05, 0.1, 0.28), st.sampled_from([(300, 300), (480, 270), (270, 480)]))
-def test_a_4_3_stretch_never_passes(shape: Inside, size: tuple[int, int]) -> None:
-    w, h = size
-    s = (w / h) / (4 / 3)  # what a projection with its aspect fixed at 4:3 does to x
-
-    def wrong(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return shape(x / s, y)
-
-    # |s − 1| ≥ 1/4, so some x edge moves by ≥ ¼ · 0.05 H ≥ 3 px at H ≥ 240 (tolerance 1.5);
-    # stretched, |x| ≤ 0.28 · 4/3 = 0.37 still fits in 480x270 (±0.89)
-    res = by_size([shape], [(320, 240), size], ["s"], {size: [wrong]})
-    check = evaluate("s", res)
-    assert check.compared == ["s"] and check.failures
+def checks(result: BatchResult | list[SceneRecord]) -> dict[str, Any]:
+    recs = result.scenes if isinstance(result, BatchResult) else result
+    return {s.scene: s.check for s in recs}
 
 
-# ---- spheres: which silhouettes must be round --------------------------------------------------
-@pytest.mark.parametrize(("theta_deg", "alpha_deg"), [(0, 10), (12, 5), (30, 20), (50, 30)])
-def test_sphere_ellipse_matches_the_cone_sampled(theta_deg: float, alpha_deg: float) -> None:
-    th, al = math.radians(theta_deg), math.radians(alpha_deg)
-    # the tangent cone: unit directions at angle α from the centre's direction c
-    c = np.array([math.sin(th), 0.0, math.cos(th)])
-    u = np.array([math.cos(th), 0.0, -math.sin(th)])
-    v = np.array([0.0, 1.0, 0.0])
-    phi = np.linspace(0, 2 * math.pi, 200_001)
-    d = (math.cos(al) * c[:, None] + math.sin(al) * (np.cos(phi) * u[:, None]
-                                                     + np.sin(phi) * v[:, None]))
-    x, y = d[0] / d[2], d[1] / d[2]  # where each generator meets the plane z = 1
-    a, b = sphere_ellipse(th, al)
-    assert a == pytest.approx((x.max() - x.min()) / 2, rel=1e-9)
-    assert b == pytest.approx(y.max(), rel=1e-8)  # sampled: the maximum within (Δφ)²
+@pytest.mark.gl
+def test_the_old_false_positives_and_awkward_frames_pass(gpu: Any, tmp_path: Path) -> None:
+    scenes = false_positives()
+    result = batch(gpu, tmp_path, scenes)
+    for rec in result.scenes:
+        d = scenes[rec.scene]
+        c = rec.check
+        front = in_front(d, api.load(d, tmp_path))
+        for fr in rec.frames:
+            assert fr.bodies is not None
+            assert {b.name: b.vertices for b in fr.bodies} == front, (rec.scene, fr.size)
+        assert rec.status == "ok" and c is not None, (rec.scene, rec.error)
+        assert c.failures == [], [str(f) for f in c.failures]
+        assert c.status == "passed" and c.measured == bodies(d), (rec.scene, c.excluded)
+        sizes = d["render"]["sizes"]
+        for b in bodies(d):
+            assert set(c.positions[b]) == set(sizes) and all(
+                v["ok"] for v in c.positions[b].values())
+        if len(sizes) > 1:  # every body's extent compared across sizes, and agreeing
+            assert c.compared == bodies(d)
+    assert result.ok
 
 
-def test_uv_sphere_faceting_from_circumradii() -> None:
-    lib = MeshLibrary()
-    mesh = lib.get(BuiltinMesh(builtin="sphere"))
-    fit = mesh_sphere(mesh)
-    assert fit is not None
-    centre, radius, eps = fit
-    assert np.allclose(centre, 0, atol=1e-7) and radius == pytest.approx(1.0, abs=1e-6)
-    # independently: a triangle inscribed in the unit sphere lies in a plane at distance
-    # √(1 − R²) from the centre, R its circumradius = abc / (4·area)
-    t = uv_sphere(16, 32).reshape(-1, 3, 6)[:, :, :3].astype(np.float64)
-    la, lb, lc = (np.linalg.norm(t[:, i] - t[:, j], axis=1) for i, j in ((1, 2), (0, 2), (0, 1)))
-    area = np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1) / 2
-    keep = area > 1e-12
-    circ = la[keep] * lb[keep] * lc[keep] / (4 * area[keep])
-    assert eps == pytest.approx(1 - np.sqrt(1 - circ**2).min(), abs=1e-6)
-    assert 0.005 < eps < 0.02  # 16 × 32: faces ~11° across
-    assert mesh_sphere(lib.get(BuiltinMesh(builtin="cube"))) is None  # ε = 1 − 1/√3
-    assert mesh_sphere(lib.get(BuiltinMesh(builtin="plane"))) is None
-    ico = api.load(SCENES / "lecture_3_models_and_shaders.json").items[0].mesh
-    assert mesh_sphere(ico) is None  # an icosahedron is 20 % inside its sphere
+# ---- mutations are caught ------------------------------------------------------------------------
+MULTI = ["16x16", "64x48", "48x64", "80x36"]
 
 
-# The course's 16-band × 32-segment UV sphere (vertices on the unit sphere), its faceting
-# worked out here and not taken from batchrender. Each face is a quad between latitudes φ and
-# φ' = φ + π/16 and longitudes λ ± π/32 (at the poles the quad degenerates to a cap
-# triangle). Its corners are mirror images across the meridian plane at λ, so its two chords
-# along the latitude circles are parallel and the quad is planar, whichever diagonal splits
-# it. In that meridian plane (coordinates ρ along the direction λ, y up) the face is the line
-# through P = (c·cos φ, sin φ) and P' = (c·cos φ', sin φ'), c = cos(π/32) (the chords'
-# midpoints), at distance |P × P'| / |P' − P| from the centre:
-#     c·sin Δ / (2·sin(Δ/2)·√(cos²φ̄ + c²·sin²φ̄)) = c·cos(Δ/2) / √(1 − (1 − c²)·sin²φ̄)
-# with Δ = π/16 and φ̄ the band's mid-latitude. Nearest the centre where sin²φ̄ is least: the
-# two bands next to the equator, φ̄ = ±π/32. There Δ/2 = π/32 too, so the distance is
-#     cos²(π/32) / √(1 − sin⁴(π/32)) = cos(π/32) / √(1 + sin²(π/32))
-UV_FACETING = 1.0 - math.cos(math.pi / 32) / math.sqrt(1.0 + math.sin(math.pi / 32) ** 2)
+def shipped_copies(folder: Path, sizes: dict[str, list[str]]) -> list[Path]:
+    """The shipped scenes (name → sizes) copied into ``folder`` with their meshes, each
+    rendered at the sizes given instead of its own (``name`` may add a suffix to the
+    shipped stem: ``lecture_2_wrong_side-one``)."""
+    if not (folder / "models").exists():
+        shutil.copytree(SCENES / "models", folder / "models")
+    files = []
+    for name, zs in sizes.items():
+        d = scene_dict(name.split("-")[0] + ".json")
+        d["render"]["sizes"] = zs
+        f = folder / f"{name}.json"
+        f.write_text(json.dumps(d))
+        files.append(f)
+    return files
 
 
-def uv_sphere_faces_f64(bands: int = 16, segments: int = 32) -> np.ndarray:
-    """(n, 3, 3) float64 triangles of the UV sphere as the course's sphere.h lays it out
-    (poles on ±y, caps of single triangles, every other band a ring of quads split along one
-    diagonal), built here with no rounding to float32."""
-    def at(i: int, j: int) -> tuple[float, float, float]:
-        lat = -math.pi / 2 + math.pi * i / bands
-        lon = 2 * math.pi * j / segments
-        return (math.cos(lat) * math.cos(lon), math.sin(lat), math.cos(lat) * math.sin(lon))
-
-    tris = []
-    for i in range(bands):
-        for j in range(segments):
-            a, b, c, d = at(i, j), at(i, j + 1), at(i + 1, j), at(i + 1, j + 1)
-            if i > 0:
-                tris.append((a, c, b))
-            if i < bands - 1:
-                tris.append((c, d, b))
-    return np.array(tris, np.float64)
+@pytest.fixture(scope="module")
+def mutation_batch(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[Path],
+                                                                        dict[str, Scene]]:
+    """The shipped scenes and the sample at MULTI, and two one-size scenes."""
+    folder = tmp_path_factory.mktemp("mutations")
+    shipped = {p.removesuffix(".json"): MULTI for p in SHIPPED}
+    shipped["lecture_2_wrong_side-one"] = ["48x64"]
+    files = shipped_copies(folder, shipped)
+    samples = sample_scenes(MULTI)
+    samples["sample0-one"] = sample_scenes(["16x16"])["sample0"]
+    files += write_scenes(folder, samples)
+    wanted = {f.stem: json.loads(f.read_text()) for f in files}
+    return files, wanted
 
 
-def test_uv_sphere_faceting_worked_out_by_hand() -> None:
-    # the closed form above against a brute force over this file's own float64 triangles:
-    # each face plane's distance from the centre, |n · p| / |n|
-    t = uv_sphere_faces_f64()
-    assert t.shape == (2 * 32 * 15, 3, 3)
-    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-    dist = np.abs(np.einsum("ij,ij->i", n, t[:, 0])) / np.linalg.norm(n, axis=1)
-    assert 1.0 - dist.min() == pytest.approx(UV_FACETING, abs=1e-14)
-    assert abs(UV_FACETING - 0.0095616493) < 1e-10  # evaluated by hand
-    # and batchrender's measure of its built-in sphere (float32 vertices: the plane
-    # distances move by a few float32 ulps, 2⁻²⁴ ≈ 6e-8)
-    fit = mesh_sphere(MeshLibrary().get(BuiltinMesh(builtin="sphere")))
-    assert fit is not None
-    assert fit[2] == pytest.approx(UV_FACETING, abs=3e-7)
+@pytest.mark.gl
+def test_the_mutation_batch_passes_unmutated(gpu: Any, tmp_path: Path,
+                                             mutation_batch: Any) -> None:
+    files, wanted = mutation_batch
+    result = run_batch(files, tmp_path / "out", gpu=gpu)
+    strict_outputs(tmp_path / "out")
+    assert result.ok, [str(f) for c in checks(result).values() for f in c.failures]
+    for name, c in checks(result).items():
+        assert c.measured == bodies(wanted[name]), (name, c.excluded)
 
 
-def test_sphere_expectations_from_the_scene_alone(tmp_path: Path) -> None:
-    scene = minimal_scene(objects=[
-        {"name": "centred", "mesh": "ball", "material": "m"},
-        {"name": "off", "mesh": "ball", "material": "m", "transform": [{"translate": [2, 0, 0]}]},
-        {"name": "egg", "mesh": "ball", "material": "m",
-         "transform": [{"translate": [0, 0, -3]}, {"scale": [1, 2, 1]}]},
-    ])
-    r = api.load(scene, tmp_path)
-    assert [s.index for s in scene_spheres(r)] == [0, 1]  # the egg is not a sphere
-    exp = sphere_expectations(r, 640, 480)
-    assert set(exp) == {0}  # "off" is 22° off axis: visibly elongated at 480 px
-    # the mesh is the course's 16 × 32 UV sphere: every vertex on this file's float64 grid
-    verts = r.items[0].mesh.vertices[:, :3].astype(np.float64)
-    grid = uv_sphere_faces_f64().reshape(-1, 3)
-    assert len(verts) == len(grid) == 2880
-    assert np.abs(verts[:, None, :] - np.unique(grid.round(12), axis=0)[None]).max(
-        axis=2).min(axis=1).max() < 1e-6
-    # distance 5, radius 1, fov 60°: a = tan(asin(1/5)) on the image plane, over 2·tan(30°);
-    # centred (θ ≈ 1e-8 from float32 vertices), so a − b ≈ 0 and the allowance is 3·ε·a for
-    # the faceting ε worked out above (float32 vertices move ε by under 3e-7)
-    a = math.tan(math.asin(0.2)) / (2 * math.tan(math.radians(30)))
-    assert a == pytest.approx(0.176776695, abs=1e-9)  # = 1 / √32: tan(asin ⅕) = 1/√24
-    assert exp[0] == pytest.approx(3 * UV_FACETING * a, abs=3 * 3e-7 * a)
-    # at a tiny size even the off-axis sphere is round to within a quarter pixel
-    assert set(sphere_expectations(r, 8, 6)) == {0, 1}
+@pytest.mark.gl
+@pytest.mark.parametrize("mutation", MUTATIONS)
+def test_a_mutation_is_caught_at_every_size_it_changes(gpu: Any, tmp_path: Path,
+                                                       mutation_batch: Any,
+                                                       mutation: str) -> None:
+    files, wanted = mutation_batch
+    with mutated(mutation):
+        result = run_batch(files, tmp_path / "out", gpu=gpu)
+    assert gpu.ctx.error == "GL_NO_ERROR"
+    strict_outputs(tmp_path / "out")
+    assert not result.ok
+    for rec in result.scenes:
+        d, c = wanted[rec.scene], rec.check
+        assert rec.status == "ok" and c is not None, (rec.scene, rec.error)
+        names = set(bodies(d))
+        sizes = d["render"]["sizes"]
+        for z in sizes:
+            at = c.failed_at(z)
+            if not changes(mutation, z, sizes[0]):
+                assert at == [], (rec.scene, z, [str(f) for f in at])
+                continue
+            pos = [f for f in at if f.measure == POSITION]
+            assert {f.object for f in pos} == names, (rec.scene, z, [str(f) for f in at])
+            k = d["render"].get("supersample", 1)
+            for f in pos:
+                assert (f.size_a, f.size_b) == (z, z) and f.severity > 1
+                if mutation == "half-pixel":  # every vertex moved by half a drawn pixel
+                    assert f.value_a == pytest.approx(0.5 / k, abs=1e-3), str(f)
+                text = str(f)
+                assert rec.scene in text and f.object in text and z in text, text
+        assert c.status == ("failed" if any(changes(mutation, z, sizes[0]) for z in sizes)
+                            else "passed"), (rec.scene, mutation)
+    # one size alone catches every mutation but the viewport stuck at the first size
+    one = checks(result)["lecture_2_wrong_side-one"]
+    assert one.status == ("passed" if mutation == "viewport-first-size" else "failed")
 
 
-def test_meshdata_is_what_measure_sees() -> None:
-    # guard for mesh_sphere's input: the course layout (position, normal) per vertex
-    m = MeshData("t", np.zeros((3, 6), np.float32))
-    assert mesh_sphere(m) is None
+@pytest.mark.gl
+def test_a_colour_pass_only_mistake_is_caught_while_the_id_pass_is_right(gpu: Any) -> None:
+    r = api.load(SCENES / "lecture_1_four_spheres.json")
+
+    def frame() -> tuple[Any, Any, Any]:
+        renderer = SceneRenderer(gpu, r)
+        try:
+            f = renderer.render(48, 48, ids=True, capture=True)
+            return f.ids, f.rgb.copy(), FrameChecker(r)(f.capture)
+        finally:
+            renderer.close()
+
+    ids, rgb, good = frame()
+    with mutated(COLOR_ONLY):
+        ids_bad, rgb_bad, bad = frame()
+    assert np.array_equal(ids, ids_bad)  # the id pass is untouched
+    assert not np.array_equal(rgb, rgb_bad)  # the colour is not
+    assert all(m.ok for m in good)
+    assert [m.name for m in bad if not m.ok] == bodies(
+        scene_dict("lecture_1_four_spheres.json"))
+
+
+# ---- the 1x1 frame, stale records, shards, strict reports ------------------------------------
+@pytest.mark.gl
+def test_a_1x1_size_does_not_silence_a_wrong_aspect(gpu: Any, tmp_path: Path) -> None:
+    sizes = ["1x1", "640x480", "1920x1080"]
+    files = shipped_copies(tmp_path, {"lecture_1_four_spheres": sizes})
+    names = set(bodies(scene_dict("lecture_1_four_spheres.json")))
+    with mutated("aspect-4:3"):
+        result = run_batch(files, tmp_path / "out", gpu=gpu)
+    strict_outputs(tmp_path / "out")
+    assert not result.ok
+    (c,) = checks(result).values()
+    assert c.failed_at("640x480") == []  # 4:3 is right there
+    for z in ("1x1", "1920x1080"):
+        assert {f.object for f in c.failed_at(z) if f.measure == POSITION} == names, z
+    assert all(set(c.positions[n]) == set(sizes) for n in names)
+
+
+def two_versions() -> tuple[Scene, Scene]:
+    first = scene({"eye": [0, 0, 6], "target": [0, 0, 0], "fov_y": 45},
+                  [{"name": "ball", "mesh": "ball", "material": "shiny"},
+                   {"name": "box", "mesh": "box", "material": "matte",
+                    "transform": [{"translate": [1.5, 0.5, -1]}, {"scale": 0.5}]}],
+                  ["64x48", "32x32"])
+    second = json.loads(json.dumps(first))
+    second["camera"]["eye"] = [1, 0.5, 6]
+    second["render"]["sizes"] = ["64x48", "48x64"]
+    return first, second
+
+
+@pytest.mark.gl
+def test_stale_frames_of_an_earlier_version_are_refused(gpu: Any, tmp_path: Path) -> None:
+    first, second = two_versions()
+    other = scene({"eye": [0, 3, 6], "target": [0, 0, 0], "fov_y": 50},
+                  [{"name": "ball", "mesh": "ball", "material": "shiny"}], ["32x24", "24x32"])
+    out = tmp_path / "out"
+    v1, v2 = api.load(first, tmp_path).digest, api.load(second, tmp_path).digest
+    assert v1 != v2
+    files = write_scenes(tmp_path, {"scene": first, "other": other})
+    assert run_batch(files, out, gpu=gpu).ok
+    files = write_scenes(tmp_path, {"scene": second})
+    assert run_batch(files, out, gpu=gpu).ok  # this run's own frames agree
+    # 32x32.json is left from the first version, 64x48 and 48x64 are the second's
+    recs = gather(out)
+    check_scenes(recs)
+    by = {r.scene: r for r in recs}
+    stale = by["scene"]
+    assert stale.status == "failed" and stale.check is None
+    err = stale.error or ""
+    assert "scene/32x32.json" in err and v1 in err and v2 in err, err
+    assert "scene/64x48.json" in err or "scene/48x64.json" in err, err
+    assert by["other"].status == "ok" and by["other"].check is not None
+    assert by["other"].check.status == "passed"
+    proc = subprocess.run([sys.executable, "-m", "batchrender", "check", str(out)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    report = strict_outputs(out)
+    (rep,) = [s for s in report["scenes"] if s["scene"] == "scene"]
+    assert rep["status"] == "failed" and "32x32.json" in rep["error"]
+
+
+@pytest.mark.gl
+def test_merged_shards_give_the_verdicts_of_one_run(gpu: Any, tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    # scene files named relative to tmp_path: a pair's shard hashes the path as given, so
+    # the split is the same on every run
+    monkeypatch.chdir(tmp_path)
+    sizes = ["16x16", "64x48", "48x64", "40x30"]
+    files = shipped_copies(tmp_path, {"lecture_3_models_and_shaders": sizes,
+                                      "lecture_1_four_spheres-43": ["64x48", "40x30"]})
+    files += write_scenes(tmp_path, {k: v for k, v in sample_scenes(sizes).items()
+                                     if k in ("sample1", "sample2")})
+    merged, single = tmp_path / "merged", tmp_path / "single"
+    args = ["-q", *(f.name for f in files)]
+    with mutated("aspect-4:3"):  # failures to compare as well as passes
+        # each shard checks only its own frames: its exit code depends on its share
+        assert cli.main(["--out", "merged", "--shard", "1/2", *args]) in (0, 1)
+        one = len(list(merged.glob("*/*x*.json")))
+        assert cli.main(["--out", "merged", "--shard", "2/2", *args]) in (0, 1)
+        assert cli.main(["--out", "single", *args]) == 1
+    total = len(list(single.glob("*/*x*.json")))
+    assert 0 < one < total == len(list(merged.glob("*/*x*.json"))) == 4 + 2 + 2 * 4
+    a, b = gather(merged), gather(single)
+    check_scenes(a)
+    check_scenes(b)
+    got = {r.scene: r.check.as_dict() for r in a if r.check is not None}
+    want = {r.scene: r.check.as_dict() for r in b if r.check is not None}
+    assert got == want and len(got) == 4
+    assert got["lecture_1_four_spheres-43"]["status"] == "passed"  # 4:3 frames only
+    assert all(got[s]["status"] == "failed" for s in got if s != "lecture_1_four_spheres-43")
+    # and the single run's own report says the same
+    report = strict_outputs(single)
+    assert {s["scene"]: s["check"] for s in report["scenes"]} == json.loads(json.dumps(want))
+    assert cli.main(["check", "-q", str(merged)]) == 1
+    assert strict_outputs(merged)
+
+
+@pytest.mark.gl
+def test_reports_hold_no_nan_or_infinity(gpu: Any, tmp_path: Path) -> None:
+    # a projection with its sign flipped draws every vertex "behind the eye" (clip w < 0,
+    # so GL draws nothing): the worst a body can be, which must still be a finite number
+    from batchrender.render import Camera
+
+    true_set_frame = Camera.set_frame
+
+    def flipped(self: Any, width: int, height: int) -> None:
+        self.aspect = 0.0
+        true_set_frame(self, width, height)
+        self.projection = -self.projection
+        for cb in self._subscribers:
+            cb(self)
+
+    scenes = {"flip": false_positives()["eye_inside"]}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Camera, "set_frame", flipped)
+        result = batch(gpu, tmp_path, scenes)
+    (c,) = checks(result).values()
+    assert c.status == "failed" and {f.object for f in c.failures} == {"dome", "inner"}
+    assert all(f.measure == POSITION and math.isfinite(f.severity) for f in c.failures)
+    assert not any(f.measure == EXTENT for f in c.failures)
+    report = strict_outputs(tmp_path / "out")
+    text = json.dumps(report)
+    assert "NaN" not in text and "Infinity" not in text
+    # and the worst is a number, not a null standing in for an infinity: the report says
+    # how far out each body is, and the frame records read back into the same verdict
+    (rep,) = report["scenes"]
+    for size_of_body in rep["check"]["positions"].values():
+        for v in size_of_body.values():
+            assert isinstance(v["worst"], float) and v["worst"] > 1 and not v["ok"]
+    for fr in rep["frames"]:
+        assert all(isinstance(b["worst"], float) for b in fr["bodies"])
+    back = gather(tmp_path / "out")
+    check_scenes(back)
+    (again,) = back
+    assert again.check is not None and again.check.as_dict() == c.as_dict()
+
+
+@pytest.mark.gl
+def test_bodies_beyond_the_capture_budget_are_named_not_failed(
+        gpu: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    # four spheres of 2880 vertices each, a budget of 6000 vertices: the first two are
+    # captured and checked, the other two are drawn but not measured, and say why
+    monkeypatch.setattr(gpu, "MAX_CAPTURE_BYTES", 16 * 6000)
+    r = SceneRenderer(gpu, api.load(SCENES / "lecture_1_four_spheres.json"))
+    frame = r.render(64, 48, capture=True)
+    assert frame.capture is not None and len(frame.capture.draws) == 2
+    bodies = FrameChecker(r.scene)(frame.capture, frame.supersample)
+    assert [b.name for b in bodies] == ["east", "west", "north", "south"]
+    assert all(b.ok and b.vertices > 0 for b in bodies[:2])
+    assert [(b.vertices, b.note) for b in bodies[2:]] == [
+        (0, "beyond the frame's capture budget")] * 2
+    check = evaluate("s", {"64x48": bodies})
+    assert check.measured == ["east", "west"] and not check.failures
+    assert set(check.excluded) == {"north", "south"}
+    r.close()
+    assert gpu.ctx.error == "GL_NO_ERROR"

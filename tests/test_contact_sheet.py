@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 from browser import chromium_or_skip, dump_dom, screenshot
 from conftest import SCENES, minimal_scene
-from sheet_records import ALPHA_FAILURES, records
+from sheet_records import records
 
 import batchrender
 from batchrender import batch, cli
@@ -106,15 +106,35 @@ def check_page(html: str, out: Path) -> None:
     figures = [a for t, a in page.tags if t == "figure"]
     failing = {f["data-size"]: int(f["data-failures"]) for f in figures
                if f["data-failures"] != "0"}
-    assert set(failing) == {WRONG, *GOOD}  # the wrong size disagrees with both good ones
-    # one numbered box per failing object and thumbnail: all four spheres are stretched
-    marks = [a for t, a in page.tags if t == "div" and "mark" in classes(a)]
-    assert len(marks) == 4 * 3
-    assert {m["data-object"] for m in marks} == {"east", "west", "north", "south"}
-    assert all("tolerance" in m["title"] and "lecture_1_four_spheres" in m["title"]
-               for m in marks)
+    # the wrong frame fails on its own, one position failure per sphere; the good sizes
+    # agree with each other (the wrong one is not compared: its vertices are misplaced)
+    assert failing == {WRONG: 4}
+    # one numbered box per failing object, on the thumbnail of the wrong size only
+    marks: list[tuple[str, dict[str, str]]] = []
+    at = ""
+    for t, a in page.tags:
+        at = a["data-size"] if t == "figure" else at
+        if t == "div" and "mark" in classes(a):
+            marks.append((at, a))
+    assert [z for z, _ in marks] == [WRONG] * 4
+    assert {m["data-object"] for _, m in marks} == {"east", "west", "north", "south"}
+    for _, m in marks:
+        title = m["title"]
+        assert title.startswith(f"lecture_1_four_spheres: {m['data-object']} at {WRONG}: "
+                                "drawn "), title
+        got = re.search(r"drawn ([\d.]+) px from where the geometry puts it \(allowed "
+                        r"[\d.e-]+ px; vertex drawn at \(([-\d.]+), ([-\d.]+)\), expected at "
+                        r"\(([-\d.]+), ([-\d.]+)\) px from the bottom-left corner\)$", title)
+        assert got, title
+        err, dx, dy, ex, ey = map(float, got.groups())
+        # the 320x180 frame projected with aspect 4/3 instead of 16/9: x from the frame
+        # centre stretched by (16/9) / (4/3) = 4/3, y as expected (to 0.01 px, as printed)
+        half_w = int(WRONG.split("x")[0]) / 2
+        assert dx - half_w == pytest.approx((ex - half_w) * 4 / 3, abs=0.02), title
+        assert dy == pytest.approx(ey, abs=0.01), title
+        assert err == pytest.approx(abs(dx - ex), rel=5e-3), title  # 3 digits
     numbers = [a.get("value") for t, a in page.tags if t == "li"]
-    assert sorted(set(numbers)) == ["1", "2", "3", "4"] and len(numbers) == 4 * 3
+    assert sorted(numbers) == ["1", "2", "3", "4"]
     text = " ".join(page.text)
     assert "eye and target must differ" in text
     # nothing from a network, no script
@@ -157,9 +177,10 @@ class Node:
         self.tag, self.attrs, self.parent = tag, attrs, parent
         self.children: list[Node] = []
         self.own_text: list[str] = []
+        self.content: list[str | Node] = []  #: text and children, in document order
 
     def text(self) -> str:
-        return "".join(self.own_text) + "".join(c.text() for c in self.children)
+        return "".join(c if isinstance(c, str) else c.text() for c in self.content)
 
     def find(self, tag: str, cls: str | None = None) -> list[Node]:
         out = []
@@ -180,6 +201,7 @@ class Tree(HTMLParser):
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         node = Node(tag, {k: v or "" for k, v in attrs}, self.at)
         self.at.children.append(node)
+        self.at.content.append(node)
         if tag not in VOID:
             self.at = node
 
@@ -190,6 +212,7 @@ class Tree(HTMLParser):
 
     def handle_data(self, data: str) -> None:
         self.at.own_text.append(data)
+        self.at.content.append(data)
 
 
 def tree(html: str) -> Node:
@@ -224,18 +247,70 @@ THUMBS = {
 FIGURES = {"alpha": ["240x100", "100x300", "320x240", "1920x1080"],
            "beta": ["64x48", "4000x10"], "gamma": ["300x300"], "broken": []}
 # size → object → (left, top, width, height) of its box as fractions of the frame, from the
-# bbox in pixels (x from the left edge = W/2 + x·H, y from the top = H/2 − y·H)
+# extent in pixels (x from the left edge = W/2 + x·H, y from the top = H/2 − y·H), clipped
+# to the frame; an object that fails at the size but lies wholly outside it has no box
 MARKS = {
-    # H = 100: ball x ∈ [120 − 60, 120 + 10] px, y1 = 0.2 → 50 − 20 = 30 px from the top
-    "240x100": {"ball": (60 / 240, 30 / 100, 70 / 240, 50 / 100)},
-    # H = 300: cube x ∈ [50 − 30, 50 + 30], top 150 − 90 = 60, 90 px tall
-    "100x300": {"cube": (20 / 100, 60 / 300, 60 / 100, 90 / 300)},
+    # H = 100: ball x ∈ [120 − 60, 120 + 10] px, y1 = 0.2 → 50 − 20 = 30 px from the top,
+    # 50 px tall; cube x ∈ [120 + 30, 120 + 50], top 50 − 10 = 40, 20 px tall
+    "240x100": {"ball": (60 / 240, 30 / 100, 70 / 240, 50 / 100),
+                "cube": (150 / 240, 40 / 100, 20 / 240, 20 / 100)},
+    # H = 300: cube x ∈ [50 − 30, 50 + 75] px, cut at the right edge (100), and from
+    # 150 − 210 = −60 px above the top down to 150 − 60 = 90 px, cut at the top (0): 80 px
+    # wide, 90 px tall. The moon, x ∈ [50 + 90, 50 + 120], is wholly right of the frame
+    "100x300": {"cube": (20 / 100, 0 / 300, 80 / 100, 90 / 300)},
     # H = 240: ball x ∈ [160 − 120, 160], top 120 − 60; cube x ∈ [160 + 60, 160 + 120],
     # top 120 − 30, 60 px tall
     "320x240": {"ball": (40 / 320, 60 / 240, 120 / 320, 120 / 240),
                 "cube": (220 / 320, 90 / 240, 60 / 320, 60 / 240)},
 }
-NUMBER = {"ball": 1, "cube": 2}  # in the order of the check's first failure of each
+NUMBER = {"ball": 1, "cube": 2, "moon": 3}  # in the order of the check's first failure of each
+# failures at each size: the ball's two extents at 240x100 and 320x240 (its two sizes), the
+# cube's position at 240x100, its extent at 100x300 and 320x240, the moon's position at 100x300
+N_FAIL = {"240x100": 3, "100x300": 2, "320x240": 3}
+
+# the failures as str(Failure) words them (a box's title, one line each), from the fields in
+# tests/sheet_records.py: extents ".5g", |Δ| and the tolerance ".3g"; positions: the error
+# ".3g", the allowance ".2g", then where
+BALL_X1 = ("alpha: ball: extent x1 240x100 = 0.1 vs 320x240 = 0, |Δ| 0.1 > tolerance 4e-05 "
+           "(units of H)")
+BALL_X0 = ("alpha: ball: extent x0 240x100 = -0.6 vs 320x240 = -0.5, |Δ| 0.1 > tolerance "
+           "4e-05 (units of H)")
+CUBE_Y1 = ("alpha: cube: extent y1 100x300 = 0.7 vs 320x240 = 0.125, |Δ| 0.575 > tolerance "
+           "1.5e-05 (units of H)")
+CUBE_AT = ("alpha: cube at 240x100: drawn 2.5 px from where the geometry puts it (allowed "
+           "0.0037 px; vertex drawn at (151.50, 42.00), expected at (150.00, 40.00) px from "
+           "the bottom-left corner)")
+TITLES = {("240x100", "ball"): [BALL_X1, BALL_X0], ("320x240", "ball"): [BALL_X1, BALL_X0],
+          ("240x100", "cube"): [CUBE_AT], ("100x300", "cube"): [CUBE_Y1],
+          ("320x240", "cube"): [CUBE_Y1]}
+# the list under each thumbnail: (number, text) per failing object, in the order of its
+# first failure; each failed measure as seen from that size: its value first, then the
+# other size's and that size (the position failures have one size: where and by how much)
+BALL_240 = ("extent x1 0.1 vs 0 at 320x240 (|Δ| 0.1 > 4e-05); "
+            "extent x0 -0.6 vs -0.5 at 320x240 (|Δ| 0.1 > 4e-05)")
+BALL_320 = ("extent x1 0 vs 0.1 at 240x100 (|Δ| 0.1 > 4e-05); "
+            "extent x0 -0.5 vs -0.6 at 240x100 (|Δ| 0.1 > 4e-05)")
+LISTS = {
+    "240x100": [(1, "ball: " + BALL_240),
+                (2, "cube: drawn 2.5 px from where the geometry puts it (allowed 0.0037 px): "
+                    "vertex drawn at (151.50, 42.00), expected at (150.00, 40.00) px from the "
+                    "bottom-left corner")],
+    "100x300": [(2, "cube: extent y1 0.7 vs 0.125 at 320x240 (|Δ| 0.575 > 1.5e-05)"),
+                (3, "moon: drawn 1 px from where the geometry puts it (allowed 0.0012 px): "
+                    "vertex drawn at (140.60, 180.80), expected at (140.00, 180.00) px from the "
+                    "bottom-left corner")],
+    "320x240": [(1, "ball: " + BALL_320),
+                (2, "cube: extent y1 0.125 vs 0.7 at 100x300 (|Δ| 0.575 > 1.5e-05)")],
+}
+# the notes under each checked scene, one line each
+NOTES = {
+    "alpha": ["checked where they are drawn in every frame: ball, cube, moon",
+              "extents compared across sizes: ball, cube, moon",
+              "not measured: lamp & <shade>: wholly behind the eye",
+              "1920x1080: the frame failed to render"],
+    "beta": ["checked where they are drawn in every frame: sun",
+             "extents compared across sizes: sun"],
+}
 
 
 def test_sheet_from_hand_made_records() -> None:
@@ -248,9 +323,9 @@ def test_sheet_from_hand_made_records() -> None:
         "alpha": "failed", "beta": "passed", "gamma": "unchecked", "broken": "load-failed"}
     assert [s.attrs["id"] for s in sections] == [
         "scene-alpha", "scene-beta", "scene-gamma", "scene-broken"]
-    # 4 scenes; frames: alpha 3 of 4 (1920x1080 failed), beta 2, gamma 1; alpha's 3 failures
+    # 4 scenes; frames: alpha 3 of 4 (1920x1080 failed), beta 2, gamma 1; alpha's 5 failures
     summary = " ".join(p.text() for p in page.find("p", "summary"))
-    assert "4 scenes, 6/7 frames rendered, 3 failed checks" in summary
+    assert "4 scenes, 6/7 frames rendered, 5 failed checks" in summary
 
     srcs = []
     for s in sections:
@@ -262,9 +337,7 @@ def test_sheet_from_hand_made_records() -> None:
             (thumb,) = fig.find("div", "thumb")
             tw, th = THUMBS[size]
             assert style(thumb)["width"] == f"{tw}px" and style(thumb)["height"] == f"{th}px"
-            # failures at this size: alpha's ball twice at 240x100, its cube once at 100x300,
-            # all three at 320x240 (the other size of every pair)
-            n_fail = {"240x100": 2, "100x300": 1, "320x240": 3}.get(size, 0)
+            n_fail = N_FAIL.get(size, 0)
             assert int(fig.attrs["data-failures"]) == n_fail
             assert ("failed" in classes(thumb.attrs)) == (scene == "alpha"), size
             caption = " ".join(c.text() for c in fig.find("figcaption"))
@@ -272,6 +345,7 @@ def test_sheet_from_hand_made_records() -> None:
                 assert fig.find("img") == [] and "placeholder" in classes(thumb.attrs)
                 assert thumb.text() == "GL_OUT_OF_MEMORY: framebuffer"
                 assert "render failed" in caption
+                assert fig.find("li") == []
                 continue
             (img,) = thumb.find("img")
             (link,) = thumb.find("a")
@@ -284,7 +358,7 @@ def test_sheet_from_hand_made_records() -> None:
                 assert "not checked" in caption
             else:
                 assert "✓" in caption and "failed" not in caption
-            # the numbered boxes, inside this thumbnail, where the bboxes are
+            # the numbered boxes, inside this thumbnail, where the extents are
             marks = {m.attrs["data-object"]: m for m in thumb.find("div", "mark")}
             assert set(marks) == set(MARKS.get(size, {}))
             for obj, box in MARKS.get(size, {}).items():
@@ -292,23 +366,25 @@ def test_sheet_from_hand_made_records() -> None:
                 got = tuple(percent(st[k]) for k in ("left", "top", "width", "height"))
                 assert got == pytest.approx(box, abs=5e-5), (size, obj)
                 assert marks[obj].text() == str(NUMBER[obj])
-                title = marks[obj].attrs["title"].splitlines()
-                mine = [f for f in ALPHA_FAILURES if f[0] == obj and size in f[1:3]]
-                assert len(title) == len(mine)
-                assert all("alpha" in t and obj in t and f[3] in t
-                           for t, f in zip(title, mine, strict=True))
-            # the list under the thumbnail: the same numbers, each failed measure and the
-            # size it disagrees with
+                assert marks[obj].attrs["title"].splitlines() == TITLES[size, obj]
+            # the list under the thumbnail: the same numbers, each failed measure with its
+            # values, the size it disagrees with and the bound
             items = fig.find("li")
-            assert [int(li.attrs["value"]) for li in items] == [
-                NUMBER[o] for o in MARKS.get(size, {})]
+            assert [(int(li.attrs["value"]), li.text()) for li in items] == LISTS.get(size, [])
             for li in items:
-                obj = li.find("b")[0].text()
-                for o, a, b, measure, *_ in ALPHA_FAILURES:
-                    if o == obj and size in (a, b):
-                        assert measure in li.text() and (b if size == a else a) in li.text()
+                (name,) = li.children  # the object's name in bold, the rest plain text
+                assert name.tag == "b" and li.text().startswith(name.text() + ": ")
+        notes = s.find("p", "notes")
+        if scene in NOTES:
+            (p,) = notes
+            assert p.own_text == NOTES[scene]  # one line each, between <br>
+            assert [c.tag for c in p.children] == ["br"] * (len(NOTES[scene]) - 1)
+        else:
+            assert notes == []
     assert srcs == ["alpha/240x100.png", "alpha/100x300.png", "alpha/320x240.png",
                     "beta/64x48.png", "beta/4000x10.png", "gamma/my%20frame.png"]
+    # the texts are escaped: "<", ">" and "&" reach the page as entities
+    assert "(|Δ| 0.1 &gt; 4e-05)" in html and "lamp &amp; &lt;shade&gt;" in html
     # the scene that did not load: its error as text (escaped), no thumbnails
     broken = sections[3]
     (pre,) = broken.find("pre")
@@ -332,7 +408,7 @@ def _walk(node: Node) -> Iterator[Node]:
 
 def test_sheet_is_the_same_however_the_records_were_built() -> None:
     html = render_index(records())
-    # frames in another order, silhouettes reversed, dicts filled in another key order
+    # frames in another order, bodies reversed, dicts filled in another key order
     assert render_index(records(shuffled=True)) == html
     # and in fresh interpreters with other string-hash seeds (the order of a set of names
     # differs between them: an order taken from one would show here, most of the time)

@@ -64,7 +64,7 @@ def test_cli_dask_by_address(cluster: Any, tmp_path: Path,
     assert cli.main(["-q", "--executor", "dask", "--scheduler", cluster.scheduler_address,
                      "--size", "64x48", "--out", str(out), str(scene)]) == 0
     frame = json.loads((out / "lecture_1_four_spheres" / "64x48.json").read_text())
-    assert frame["status"] == "ok" and frame["silhouettes"]
+    assert frame["status"] == "ok" and frame["bodies"]
     assert (out / "lecture_1_four_spheres" / "64x48.png").is_file()
 
 

@@ -108,11 +108,11 @@ def test_correct_rendering_passes_on_the_shipped_scenes_at_every_size(gpu: Any,
     for s in result.scenes:
         assert s.check is not None and s.check.status == "passed"
         assert sorted(s.check.sizes) == sorted(MATRIX)
-    # the centred sun is checked for roundness wherever it is whole: at 64x1024 the frame
-    # is 1/16 H wide and the sun 0.15 H across
+    # every body is measured in every frame, whole or cut by the frame's edge: the sun
+    # overflows the 64x1024 frame (1/16 H wide; the sun is 0.15 H across) and still counts
     orrery = next(s for s in result.scenes if s.scene == "demo_orrery")
     assert orrery.check is not None
-    assert set(orrery.check.roundness["sun"]) == set(MATRIX) - {"64x1024"}
+    assert set(orrery.check.positions["sun"]) == set(MATRIX)
 
 
 @pytest.mark.gl
@@ -160,8 +160,8 @@ def test_a_scene_built_for_extreme_sizes_passes_with_every_body_compared(
     assert check is not None
     assert result.ok, [str(f) for f in check.failures]
     assert check.compared == ["ball", "box", "egg"]
-    assert set(check.roundness["ball"]) == set(MATRIX)
-    assert check.agreement["egg"]["angle"]["tolerance"] is not None  # elongated: compared
+    assert set(check.positions["ball"]) == set(MATRIX)
+    assert set(check.agreement["egg"]) == {"x0", "y0", "x1", "y1"}
 
 
 @pytest.mark.gl
@@ -254,8 +254,9 @@ def test_matrix_jobs_then_check(cli_gpu: Any, tmp_path: Path,
     for s in report["scenes"]:
         assert sorted(s["check"]["sizes"]) == sorted(SMALL)
         # every measure is kept: per frame, and the worst pair per compared object
-        sil = s["frames"][0]["silhouettes"][0]
-        assert {"area", "bbox", "centroid", "major", "minor", "angle"} <= set(sil)
+        body = s["frames"][0]["bodies"][0]
+        assert {"error_px", "slack_px", "worst", "extent", "vertices"} <= set(body)
+        assert s["frames"][0]["scene_digest"] == s["check"]["digest"]
     cases = ET.parse(junit).getroot().iter("testcase")
     names = [(c.get("classname"), c.get("name")) for c in cases]
     assert len(names) == len(SHIPPED) * len(SMALL) * 3  # scene × size × check
@@ -271,7 +272,8 @@ def test_a_wrong_job_fails_the_gather(cli_gpu: Any, tmp_path: Path,
     out = matrix_jobs(tmp_path, [scene], SMALL[:2])
     aspect_fixed_4_3(monkeypatch)  # the third job's machine has the template's bug
     job = tmp_path / "job-wrong"
-    assert cli.main(["-q", "--out", str(job), "--size", "320x180", str(scene)]) == 0  # alone, fine
+    # a job of one size is checked on its own: its frame is not where the geometry says
+    assert cli.main(["-q", "--out", str(job), "--size", "320x180", str(scene)]) == 1
     shutil.copytree(job, out, dirs_exist_ok=True)
     capsys.readouterr()
     junit = tmp_path / "junit.xml"
@@ -284,12 +286,14 @@ def test_a_wrong_job_fails_the_gather(cli_gpu: Any, tmp_path: Path,
     col = header.index("320x180")
     cells = [c.strip() for c in row[len("lecture_1_four_spheres"):].split("  ") if c.strip()]
     assert cells[col - 1].startswith("✗ ")  # ✗ with the failing measure
-    assert cells[col - 1].split()[1] in ("area", "x0", "x1", "cx", "major", "minor")
+    assert cells[col - 1].split()[1] == "position"
     failed = [c for c in ET.parse(junit).getroot().iter("testcase")
               if c.find("failure") is not None]
-    assert failed and all("agreement" in c.get("name", "") for c in failed)
+    # the wrong job's frame fails on its own (the per-frame check; a frame that failed it
+    # is not compared across sizes again); the right jobs' frames pass
+    assert {c.get("name") for c in failed} == {"320x180 projection"}
     text = failed[0].find("failure").text or ""  # type: ignore[union-attr]
-    assert "lecture_1_four_spheres" in text and "tolerance" in text
+    assert "lecture_1_four_spheres" in text and "from where the geometry puts it" in text
     report = json.loads((out / "report.json").read_text())
     assert report["summary"]["checks_failed"] > 0
 
@@ -304,15 +308,15 @@ def test_local_run_does_both_and_no_check_skips_the_measures(
     printed = capsys.readouterr().out
     assert "checks: 1 scenes passed, 0 failed (0 failed checks)" in printed
     frame = json.loads((out / "s" / "64x48.json").read_text())
-    assert frame["silhouettes"][0]["name"] == "ball" and frame["measure_ms"] > 0
-    assert frame["silhouettes"][0]["round_slack"] is not None  # centred: must be round
-    assert json.loads((out / "report.json").read_text())["scenes"][0]["check"]["roundness"]
+    assert frame["bodies"][0]["name"] == "ball" and frame["measure_ms"] > 0
+    assert 0 <= frame["bodies"][0]["worst"] <= 1  # drawn where the geometry puts it
+    assert json.loads((out / "report.json").read_text())["scenes"][0]["check"]["positions"]
     assert len(list(ET.parse(junit).getroot().iter("testcase"))) == 2 * 3
 
     out2 = tmp_path / "out2"
     assert cli.main(["-q", "--no-check", "--out", str(out2), str(scene)]) == 0
     frame = json.loads((out2 / "s" / "64x48.json").read_text())
-    assert frame["silhouettes"] is None and frame["measure_ms"] is None
+    assert frame["bodies"] is None and frame["measure_ms"] is None
     assert json.loads((out2 / "report.json").read_text())["scenes"][0]["check"] is None
     capsys.readouterr()
     assert cli.main(["check", str(out2), "--junit", str(junit)]) == 0

@@ -78,7 +78,8 @@ def test_many_distinct_scenes_stay_within_the_bounds(gpu: Any, tmp_path: Path,
             for k, v in gpu.resources.items():
                 peak[k] = max(peak.get(k, 0), v)
             assert len(worker.scenes) <= Worker.SCENES_KEPT
-        # programs: the live scenes' (two each: colour + id pass, plus the shared Phong pair)
+        # programs: the live scenes' (one each, plus the shared Phong pair; the bound has
+        # room for the id pass's, which a batch no longer draws)
         # and at most PROGRAMS_KEPT idle ones, whatever came before the test
         assert peak["programs"] <= before["programs"] + 2 * 2 + 2 + 3
         assert peak["vertex_buffers"] <= before["vertex_buffers"] + 2 * 2 + 1
@@ -102,7 +103,7 @@ def test_released_programs_are_gone_from_the_context(gpu: Any, tmp_path: Path,
     worker.run(Task(str(f), "s", "40x30"))
     own = [p for p in gpu._programs.values() if getattr(p, "spec", None) is not None
            and p.spec.vertex.parent == f.parent.resolve()]
-    assert len(own) == 2  # the colour pass and the id pass (the same vertex shader)
+    assert len(own) == 1  # the colour pass (the check measures its own draws: no id pass)
     worker.release("s")
     for p in own:
         assert p not in gpu._programs.values() and p.owner is None

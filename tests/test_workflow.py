@@ -47,7 +47,7 @@ def test_it_parses_and_triggers(wf: dict[Any, Any]) -> None:
     # YAML 1.1 reads the key `on` as the boolean True
     triggers = wf.get("on", wf.get(True))
     assert triggers and {"push", "pull_request"} <= set(triggers)
-    assert set(wf["jobs"]) == {"render", "gather"}
+    assert set(wf["jobs"]) == {"render", "sequence", "gather"}
     for job in wf["jobs"].values():
         assert job["runs-on"].startswith("ubuntu")
         for s in steps(job):
@@ -104,6 +104,15 @@ def test_gather_depends_on_render_and_checks_everything(wf: dict[Any, Any]) -> N
     uploaded = report["with"]["path"]
     assert junit in uploaded and "out/report.json" in uploaded and "out/index.html" in uploaded
     assert report.get("if") == "${{ !cancelled() }}"  # uploaded when the check fails too
+
+
+def test_one_job_renders_every_size_in_one_process(wf: dict[Any, Any]) -> None:
+    # a mistake carried from one size to the next only shows where one renderer draws
+    # several sizes: the sequence job renders every matrix size in one batchrender run
+    sizes = wf["jobs"]["render"]["strategy"]["matrix"]["size"]
+    cmd = runs(wf["jobs"]["sequence"])
+    assert re.findall(r"--size (\S+)", cmd) == sizes
+    assert "scenes/*.json" in cmd and "--no-check" not in cmd
 
 
 def test_the_readme_explains_it() -> None:

@@ -90,7 +90,7 @@ class _Proc(_Slot):
     def start_sender(self) -> None:
         """Sends go through a thread, so the dispatcher never blocks on a full pipe while
         the process is blocked sending a record back (a large scene one way, many
-        silhouettes the other)."""
+        measures the other)."""
         import threading
 
         def send() -> None:

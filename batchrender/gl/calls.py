@@ -78,3 +78,68 @@ class DirectCalls:
         ``copy_framebuffer`` resolves the depth too, which a frame never reads)."""
         self._blit(int(src.glo), int(dst.glo), 0, 0, width, height, 0, 0, width, height,
                    GL_COLOR_BUFFER_BIT, GL_NEAREST)
+
+
+GL_TRANSFORM_FEEDBACK_BUFFER = 0x8C8E
+GL_TRIANGLES = 0x0004
+GL_VIEWPORT = 0x0BA2
+
+
+def _loader() -> Any:
+    """``load(name, *argtypes)``: a GL entry point through ``eglGetProcAddress``."""
+    import ctypes
+
+    try:  # the usual soname first: find_library runs ldconfig in a subprocess
+        egl = ctypes.CDLL("libEGL.so.1")
+    except OSError:
+        import ctypes.util
+
+        egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
+    get = egl.eglGetProcAddress
+    get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+
+    def load(name: str, *args: Any) -> Any:
+        addr = get(name.encode())
+        if not addr:
+            raise OSError(f"{name} is not available")
+        return ctypes.CFUNCTYPE(None, *args)(addr)
+
+    return load
+
+
+class FeedbackCalls:
+    """Transform feedback (OpenGL 3.0) around a draw moderngl makes no room for: the draw
+    that writes the colour also writes every vertex's ``gl_Position`` into a buffer, and
+    the viewport that draw used is read back (the resolution check measures both:
+    docs/resolution-check.md). moderngl binds the program on every render, which GL refuses
+    while feedback is active, so the draw itself is made here."""
+
+    def __init__(self) -> None:
+        import ctypes
+
+        load = _loader()
+        u, i = ctypes.c_uint, ctypes.c_int
+        self._use = load("glUseProgram", u)
+        self._bind_vao = load("glBindVertexArray", u)
+        self._range = load("glBindBufferRange", u, u, u, ctypes.c_ssize_t, ctypes.c_ssize_t)
+        self._begin = load("glBeginTransformFeedback", u)
+        self._end = load("glEndTransformFeedback")
+        self._draw = load("glDrawArrays", u, i, i)
+        self._get_float = load("glGetFloatv", u, ctypes.POINTER(ctypes.c_float))
+        self._viewport = (ctypes.c_float * 4)()
+
+    def draw(self, program: moderngl.Program, vao: moderngl.VertexArray, vertices: int,
+             into: moderngl.Buffer, offset: int) -> tuple[float, float, float, float]:
+        """Draw ``vertices`` vertices of ``vao`` as triangles with ``program``, capturing
+        ``gl_Position`` (4 float32 each) into ``into`` at byte ``offset``; returns the
+        viewport (x, y, width, height) the draw used."""
+        self._use(int(program.glo))
+        self._bind_vao(int(vao.glo))
+        self._range(GL_TRANSFORM_FEEDBACK_BUFFER, 0, int(into.glo), offset, vertices * 16)
+        self._begin(GL_TRIANGLES)
+        self._draw(GL_TRIANGLES, 0, vertices)
+        self._end()
+        self._range(GL_TRANSFORM_FEEDBACK_BUFFER, 0, 0, 0, 0)
+        self._get_float(GL_VIEWPORT, self._viewport)
+        x, y, w, h = self._viewport
+        return (float(x), float(y), float(w), float(h))

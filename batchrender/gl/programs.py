@@ -53,7 +53,9 @@ def build_program(ctx: moderngl.Context, spec: ProgramSpec, fragment_override: s
     frag = shader_dir() / fragment_override if fragment_override else spec.fragment
     fs = expand(frag, spec.defines, shader_dir() if fragment_override else root)
     try:
-        glo = ctx.program(vertex_shader=vs.text, fragment_shader=fs.text)
+        # every program can write gl_Position to a feedback buffer (the resolution check)
+        glo = ctx.program(vertex_shader=vs.text, fragment_shader=fs.text,
+                          varyings=("gl_Position",))
     except moderngl.Error as e:
         msg = str(e)
         stage_src = vs if "vertex_shader" in msg else fs if "fragment_shader" in msg else None

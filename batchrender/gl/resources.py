@@ -31,7 +31,7 @@ from ..errors import ShaderError
 from ..glsl import DEFAULT_ALIASES, ProgramSpec
 from ..meshes import MeshData
 from . import context
-from .calls import DirectCalls
+from .calls import DirectCalls, FeedbackCalls
 from .lru import LruCache
 from .programs import Program, build_program
 
@@ -48,6 +48,8 @@ class Gpu:
     #: beyond those a live scene uses, :meth:`trim` keeps this many programs (the built-in
     #: variants are a few dozen; each submission's own shaders are more) and vertex buffers
     PROGRAMS_KEPT = 64
+    #: the transform-feedback buffer's bound: 16 bytes a vertex, so 4 Mi vertices a frame
+    MAX_CAPTURE_BYTES = 64 << 20
     MESHES_KEPT = 64
     MESH_BYTES_KEPT = 256 << 20
 
@@ -63,6 +65,11 @@ class Gpu:
             self._control: DirectCalls | None = DirectCalls(self.ctx)
         except OSError:
             self._control = None
+        try:  #: transform feedback for the resolution check (None: frames are not measured)
+            self.feedback: FeedbackCalls | None = FeedbackCalls()
+        except OSError:
+            self.feedback = None
+        self._capture: moderngl.Buffer | None = None
         #: near → depth 1, far → 0 in a float32 buffer; the renderer clears and tests to match
         self.reversed_z = (reversed_z is not False and self._control is not None
                            and self._control.set(True))
@@ -189,6 +196,16 @@ class Gpu:
             self._scratch.put(key, buf, buf.nbytes)
         return buf
 
+    def capture_buffer(self, nbytes: int) -> moderngl.Buffer:
+        """The context's transform-feedback buffer, at least ``nbytes`` long (it grows to the
+        largest frame's capture and stays; :data:`MAX_CAPTURE_BYTES` bounds it)."""
+        buf = self._capture
+        if buf is None or buf.size < nbytes:
+            if buf is not None:
+                buf.release()
+            buf = self._capture = self.ctx.buffer(reserve=max(nbytes, 1 << 16))
+        return buf
+
     # ---- framebuffers -----------------------------------------------------------------------
     def begin_pass(self, fbo: moderngl.Framebuffer,
                    rgba: tuple[float, float, float, float]) -> None:
@@ -279,6 +296,9 @@ class Gpu:
         self._vbos.clear()
         self._programs.clear()
         self._scratch.clear()
+        if self._capture is not None:
+            self._capture.release()
+            self._capture = None
 
 
 def f32(*values: Any) -> bytes:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import BatchrenderError, SceneError, ShaderError
+from ..frame_check import BodyMeasure, FrameChecker
 from ..gl.programs import Program
 from ..gl.resources import Gpu
 from ..glsl import ProgramSpec
@@ -41,9 +42,7 @@ from ..scene import (
     Scene,
     parse_scene,
 )
-from ..silhouettes import Silhouette, measure
 from ..sizes import parse_size, size_key
-from ..spheres import sphere_expectations
 from . import probes
 from .results import Finding, ItemResult
 from .rubric import (
@@ -496,44 +495,43 @@ def grade_deform(ctx: Context, sub: Submission, item: DeformItem) -> ItemResult:
         r.findings.append(_input_finding(ctx, item.id, vertex, missing))
     missing_any = bool(by_vertex)
     renderer = SceneRenderer(ctx.gpu, sub.resolved)
-    names = sub.resolved.node_names
-    by_size: dict[str, list[Silhouette]] = {}
+    checker = FrameChecker(sub.resolved)
+    by_size: dict[str, list[BodyMeasure]] = {}
     errors: list[str] = []
     for size in item.sizes:
         w, h = parse_size(size)
         try:
-            frame = renderer.render(w, h, ids=True)
+            frame = renderer.render(w, h, capture=True)
         except BatchrenderError as e:
             errors.append(f"{size}: {ctx.text(str(e))}")
             continue
-        assert frame.ids is not None
-        by_size[size] = measure(frame.ids, names,
-                                      round_slack=sphere_expectations(sub.resolved, w, h))
+        if frame.capture is not None:
+            by_size[size] = checker(frame.capture, frame.supersample)
         r.images[size] = probes.to_height(np.ascontiguousarray(frame.rgb), EVIDENCE_HEIGHT)
     r.findings += [Finding("render_error", item.id, text) for text in errors]
     result = evaluate(sub.scene_file, by_size)
     failures = result.failures
-    r.measures = {"sizes": list(item.sizes), "compared": result.compared,
-                  "excluded": result.excluded,
+    r.measures = {"sizes": list(item.sizes), "measured": result.measured,
+                  "compared": result.compared, "excluded": result.excluded,
                   "failures": [f.as_dict() for f in failures[:50]],
                   "failures_total": len(failures)}
     by_object: dict[str, list[Failure]] = {}
     for f in failures:
         by_object.setdefault(f.object, []).append(f)
     for obj, fs in by_object.items():
-        worst = max(fs, key=lambda f: abs(f.value_a - f.value_b) / max(f.tolerance, 1e-12))
+        worst = max(fs, key=lambda f: f.severity)
         sizes = sorted({z for f in fs for z in (f.size_a, f.size_b)}, key=size_key)
         r.findings.append(Finding(
             "deform", item.id,
-            f"'{obj}' changes shape between sizes ({', '.join(sizes)}): {worst}; "
-            f"{len(fs)} measures out of tolerance",
+            f"'{obj}' is not drawn where the projection puts it at {', '.join(sizes)}: "
+            f"{worst}; {len(fs)} failed checks",
             {"object": obj, "worst": worst.as_dict(), "failures": len(fs), "sizes": sizes},
             list(r.images)))
-    if not failures and not result.compared and not errors and not result.roundness:
+    if not failures and not result.measured and not errors and by_size:
+        why = "; ".join(f"{k}: {v}" for k, v in result.excluded.items()) or "nothing drawn"
         r.findings.append(Finding(
             "deform", item.id,
-            "no body is wholly inside the frame at every size, so none could be compared: "
-            f"{'; '.join(f'{k}: {v}' for k, v in result.excluded.items())}",
+            f"no body is in front of the camera at any size, so none could be checked: {why}",
             {"excluded": result.excluded}, list(r.images)))
     _verdict(r, not r.findings and not missing_any)
     return r

@@ -38,7 +38,8 @@ CODES: dict[str, str] = {
     "leak": "specular light on the unlit side",
     "too_few_objects": "fewer bodies in the scene than the item asks for",
     "missing_role": "no body uses a shader of this role (or only a built-in one)",
-    "deform": "a body's silhouette changes shape between frame sizes",
+    "deform": "a body is not drawn where the projection puts it, or changes its extent "
+              "between sizes",
     "render_error": "the scene could not be rendered at some size",
 }
 

@@ -1,5 +1,4 @@
 """Libraries the benchmarks import; nothing here is run on its own.
 
 ``children/`` holds the programs an entry point starts in a subprocess (run by path, they
-import nothing from ``bench``), ``baselines/`` frozen copies of earlier code that a
-benchmark times today's code against."""
+import nothing from ``bench``)."""

@@ -1,0 +1,166 @@
+"""One frame's projection check: every vertex the colour pass drew landed where the geometry
+says it must (:mod:`batchrender.expectation`), through the viewport the draw used.
+
+The positions are the colour pass's own ``gl_Position`` (captured by transform feedback in
+the draws that wrote the colour, :class:`batchrender.render.Capture`), mapped to the window
+by GL's rule and the viewport read back from GL. So a wrong projection, aspect or field of
+view, a viewport left from another size or a pixel short, or a shifted image shows in
+every frame on its own, whatever else is in the scene: each body is measured whole,
+occluded or not, inside the frame or not. Pure numpy (no GL). Why it holds:
+docs/resolution-check.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .expectation import Basis, CameraCoords, basis, camera_coords, project, to_window
+
+if TYPE_CHECKING:
+    from .capture import Capture
+    from .resolve import ResolvedScene
+
+
+#: ``worst`` of a body drawn wrong beyond measure (not written, or behind the eye): finite,
+#: so that no infinity reaches a report
+NOT_DRAWN = 1e12
+
+
+@dataclass(frozen=True)
+class BodyMeasure:
+    """One body in one frame.
+
+    ``vertices``: how many of its vertices were compared (those in front of the eye);
+    ``error_px``: the largest distance, in pixels of the frame, between where a vertex was
+    drawn and where the geometry puts it, and ``slack_px`` the float32 allowance at that
+    vertex (``worst``: the largest error / allowance over the body's vertices: above 1
+    fails); ``drawn_at`` and ``expected_at``: that vertex's two window positions (pixels,
+    from the bottom-left corner). ``extent``: ``x0, y0, x1, y1`` of the drawn vertices in
+    front of the eye, in units of the frame height from the frame centre, y up — the same
+    at every size when the projection is right; ``inside``: the extent lies within the
+    frame. ``note``: why the body was not measured, when so."""
+
+    index: int
+    name: str
+    vertices: int
+    error_px: float
+    slack_px: float
+    worst: float
+    extent: tuple[float, float, float, float] | None
+    inside: bool
+    drawn_at: tuple[float, float] | None = None
+    expected_at: tuple[float, float] | None = None
+    note: str = ""
+    extent_slack_px: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.worst <= 1.0
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> BodyMeasure:
+        """Inverse of :meth:`as_dict` (as read back from a frame's JSON)."""
+        ext = d.get("extent")
+        drawn, exp = d.get("drawn_at"), d.get("expected_at")
+        return cls(int(d["index"]), str(d["name"]), int(d["vertices"]), float(d["error_px"]),
+                   float(d["slack_px"]), float(d["worst"]),
+                   None if ext is None else _four(ext), bool(d["inside"]),
+                   None if drawn is None else _two(drawn), None if exp is None else _two(exp),
+                   str(d.get("note", "")), float(d.get("extent_slack_px", 0.0)))
+
+
+def _four(v: Any) -> tuple[float, float, float, float]:
+    a, b, c, e = (float(x) for x in v)
+    return (a, b, c, e)
+
+
+def _two(v: Any) -> tuple[float, float]:
+    a, b = (float(x) for x in v)
+    return (a, b)
+
+
+class FrameChecker:
+    """Checks one resolved scene's frames; the camera basis is worked out once."""
+
+    def __init__(self, scene: ResolvedScene) -> None:
+        self.scene = scene
+        self.basis: Basis = basis(scene.scene.camera)
+        self.eye_relative = scene.scene.render.precision == "float64"
+        self.items = {it.index: it for it in scene.items}
+        self._coords: dict[int, CameraCoords] = {}  # per body: the same at every size
+        cam = scene.scene.camera
+        self.depth_range = (cam.near, cam.far)
+
+    def __call__(self, capture: Capture, supersample: int = 1) -> list[BodyMeasure]:
+        """Every captured body of ``capture`` (drawn at ``supersample`` × the frame size),
+        in draw order; errors and allowances in pixels of the final frame."""
+        out = []
+        w, h, k = capture.width, capture.height, max(1, supersample)
+        for draw in capture.draws:
+            it = self.items[draw.index]
+            clip = capture.positions[draw.first:draw.first + draw.count]
+            cc = self._coords.get(it.index)
+            if cc is None:
+                cc = self._coords[it.index] = camera_coords(
+                    self.basis, it.world, it.mesh.vertices[:, :3],
+                    eye_relative=self.eye_relative)
+            exp = project(self.basis, cc, w, h)
+            out.append(_measure(it.index, it.name, clip, draw.viewport, exp, w, h, k,
+                                self.depth_range))
+        for index in capture.skipped:
+            out.append(BodyMeasure(index, self.items[index].name, 0, 0.0, 0.0, 0.0, None, False,
+                                   note="beyond the frame's capture budget"))
+        return out
+
+
+def _measure(index: int, name: str, clip: Any, viewport: tuple[float, float, float, float],
+             exp: Any, w: int, h: int, k: int, depth_range: tuple[float, float]) -> BodyMeasure:
+    if not np.isfinite(clip).all():  # a vertex the draw did not write (or wrote as NaN)
+        return BodyMeasure(index, name, 0, 0.0, 0.0, NOT_DRAWN, None, False,
+                           note="gl_Position was not written for every vertex")
+    win, cw = to_window(clip, viewport)
+    # compare where the geometry puts the vertex in front of the eye, by a margin the
+    # float32 w cannot cross; a vertex there drawn behind (w ≤ 0) is as wrong as it gets
+    scale = float(np.abs(exp.depth).max()) if exp.depth.size else 0.0
+    front = exp.depth > 1e-6 * scale
+    if not front.any():
+        return BodyMeasure(index, name, 0, 0.0, 0.0, 0.0, None, False,
+                           note="wholly behind the eye")
+    flipped = front & ~(cw > 0.0)
+    err = np.hypot(*(win[front] - exp.window[front]).T) / k
+    slack = exp.slack[front] / k
+    ratio = err / slack
+    if flipped.any():
+        ratio = np.where(flipped[front], math.inf, ratio)
+    j = int(np.argmax(ratio))
+    # the extent: the vertices the geometry puts between the near and far planes (the ones
+    # that can be seen; a vertex next to the eye plane lands arbitrarily far off the frame)
+    near, far = depth_range
+    seen = front & (exp.depth >= near) & (exp.depth <= far) & (cw > 0.0)
+    xs, ys = win[seen, 0], win[seen, 1]
+    extent = None
+    inside = False
+    extent_slack = float(exp.slack[seen].max()) / k if xs.size else 0.0
+    if xs.size:
+        extent = (float((xs.min() - w / 2) / h), float((ys.min() - h / 2) / h),
+                  float((xs.max() - w / 2) / h), float((ys.max() - h / 2) / h))
+        inside = bool(xs.min() >= 0 and ys.min() >= 0 and xs.max() <= w and ys.max() <= h)
+    fw = win[front][j]
+    ew = exp.window[front][j]
+    finite = bool(np.isfinite(fw).all() and np.isfinite(err[j]))
+    note = ("" if math.isfinite(float(ratio[j]))
+            else "a vertex in front of the eye was drawn behind it")
+    return BodyMeasure(
+        index, name, int(front.sum()),
+        float(err[j]) if finite else 0.0, float(slack[j]),
+        min(float(ratio[j]), NOT_DRAWN), extent, inside,
+        (float(fw[0]) / k, float(fw[1]) / k) if finite else None,
+        (float(ew[0]) / k, float(ew[1]) / k), note, extent_slack)
