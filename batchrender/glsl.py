@@ -13,6 +13,20 @@ Line numbers survive: the defines go after ``#version`` followed by ``#line 2 0`
 driver's ``k:line`` in an error message maps back to one file and its own line. The file is
 encoded in the line number too, because Mesa reports some errors (an undeclared identifier)
 with source string 0 but the right line.
+
+Files as students have them:
+
+- **One file, two stages**: a file with ``#type vertex`` / ``#type fragment`` sections (an
+  engine convention; also ``#shader vertex``, and ``vert``/``vs``, ``frag``/``fs``/``pixel``)
+  is split by :func:`expand`'s ``stage``. The other section's lines, and the lines before the
+  first marker, become empty lines, so every line keeps its own number and an error on the
+  file's line N is reported as ``file:N`` (empty lines may precede ``#version``).
+- **Bytes as they are**: a file that is not UTF-8 (cp1252 in a comment) is decoded as
+  latin-1, which maps every byte to one character, so the driver gets every comment byte
+  (moderngl passes UTF-8 on; bytes in a comment are harmless) and messages stay readable. A
+  UTF-8 byte-order mark is dropped (Mesa refuses it), a UTF-16 file (with its mark) decoded.
+  Lines end at ``\n``, ``\r\n`` or ``\r`` only, as the GLSL preprocessor counts them (not at
+  the other characters :meth:`str.splitlines` breaks at, such as latin-1's ``\x85``).
 """
 
 from __future__ import annotations
@@ -27,6 +41,14 @@ from .sandbox import UnsafePath, resolve_inside
 
 _INCLUDE = re.compile(r'^[ \t]*#[ \t]*include[ \t]+"([^"]+)"[ \t]*$')
 _VERSION = re.compile(r"^[ \t]*#[ \t]*version\b")
+#: a section marker of a one-file program: ``#type vertex``, ``#shader fragment``
+_SECTION = re.compile(r"^[ \t]*#[ \t]*(?:type|shader)[ \t]+([A-Za-z]+)[ \t]*(?://.*)?$")
+_NEWLINE = re.compile(r"\r\n|\r|\n")
+#: the words a section marker may use for each stage
+STAGE_WORDS: dict[str, tuple[str, ...]] = {
+    "vertex": ("vertex", "vert", "vs"),
+    "fragment": ("fragment", "frag", "fs", "pixel", "ps"),
+}
 MAX_SOURCE_BYTES = 1024 * 1024
 MAX_INCLUDES = 16
 #: included file k starts at line k·LINE_BASE + 1 (more lines than a MAX_SOURCE_BYTES file has)
@@ -85,35 +107,125 @@ class ProgramSpec:
 
 @dataclass(frozen=True)
 class Source:
-    """Expanded GLSL text and the file behind each source-string number."""
+    """Expanded GLSL text and the file behind each source-string number; ``stage`` is the
+    stage it was expanded for (``"vertex"``, ``"fragment"``; None: not said)."""
 
     text: str
     files: tuple[Path, ...]
+    stage: str | None = None
 
 
-def _read(path: Path) -> str:
+class CompileError(ShaderError):
+    """A compile or link failure: ``stage`` is the stage that failed (``"vertex"``,
+    ``"fragment"``, or ``"link"``; None when the driver did not say), ``file`` the file its
+    first located message names (an ``#include``d file, or a one-file program's own file)."""
+
+    def __init__(self, message: str, stage: str | None = None,
+                 file: Path | None = None) -> None:
+        super().__init__(message)
+        self.stage, self.file = stage, file
+
+
+def decode(data: bytes) -> str:
+    """Shader bytes → text, never failing: UTF-8 (without a byte-order mark), UTF-16 with
+    its mark, else latin-1 (one character per byte: cp1252 comments pass through)."""
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            return data.decode("utf-16")
+        except UnicodeDecodeError:
+            pass
+    data = data.removeprefix(b"\xef\xbb\xbf")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def split_lines(text: str) -> list[str]:
+    """Lines as the GLSL preprocessor counts them (``\n``, ``\r\n``, ``\r``)."""
+    lines = _NEWLINE.split(text)
+    if lines and lines[-1] == "":
+        lines.pop()
+    return lines
+
+
+def read_source(path: Path) -> str:
+    """A shader file's text (:func:`decode`); :class:`ShaderError` if unreadable or too big."""
     try:
         if path.stat().st_size > MAX_SOURCE_BYTES:
             raise ShaderError(f"{path}: larger than {MAX_SOURCE_BYTES} bytes")
-        return path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ShaderError(f"{path}: not UTF-8 text") from None
+        return decode(path.read_bytes())
     except OSError as e:
         raise ShaderError(f"{path}: cannot read: {e.strerror or e}") from None
 
 
-def expand(path: Path, defines: tuple[tuple[str, int], ...], root: Path) -> Source:
-    """Read ``path``, insert ``defines`` after ``#version``, resolve includes inside ``root``."""
+def _stage_of_word(word: str) -> str | None:
+    w = word.lower()
+    return next((s for s, words in STAGE_WORDS.items() if w in words), None)
+
+
+def sections(lines: list[str], path: Path) -> dict[str, tuple[int, int]]:
+    """A one-file program's sections: stage → (first, end) line indices of its body (the
+    marker line excluded). Empty for an ordinary file. Refuses a stage other than vertex
+    and fragment, or one given twice."""
+    marks: list[tuple[int, str]] = []
+    for i, line in enumerate(lines):
+        m = _SECTION.match(line)
+        if not m:
+            continue
+        stage = _stage_of_word(m.group(1))
+        if stage is None:
+            raise ShaderError(f"{path}:{i + 1}: section '{line.strip()}': only vertex and "
+                              "fragment sections are graded ('#type vertex', "
+                              "'#type fragment')")
+        if any(s == stage for _, s in marks):
+            raise ShaderError(f"{path}:{i + 1}: a second {stage} section")
+        marks.append((i, stage))
+    return {stage: (i + 1, marks[k + 1][0] if k + 1 < len(marks) else len(lines))
+            for k, (i, stage) in enumerate(marks)}
+
+
+def stages_in(text: str) -> tuple[str, ...]:
+    """The stages a one-file program holds (empty: an ordinary file, or unreadable marks)."""
+    try:
+        return tuple(sections(split_lines(text), Path("<text>")))
+    except ShaderError:
+        return ()
+
+
+def _section(lines: list[str], stage: str | None, path: Path
+             ) -> tuple[list[str], int | None]:
+    """``lines`` with everything outside ``stage``'s section made empty (line numbers kept),
+    and the line of its marker (None for an ordinary file)."""
+    found = sections(lines, path)
+    if not found:
+        return lines, None
+    if stage not in found:
+        have = " and ".join(f"'#type {s}'" for s in found)
+        want = f"a '#type {stage}' section" if stage else "its stage chosen (vertex or fragment)"
+        raise ShaderError(f"{path}: a one-file program with {have}; it needs {want}")
+    first, end = found[stage]
+    return ["" if not first <= i < end else line for i, line in enumerate(lines)], first
+
+
+def expand(path: Path, defines: tuple[tuple[str, int], ...], root: Path,
+           stage: str | None = None) -> Source:
+    """Read ``path``, insert ``defines`` after ``#version``, resolve includes inside ``root``.
+
+    ``stage`` (``"vertex"`` or ``"fragment"``) picks that section of a one-file program
+    (``#type vertex`` / ``#type fragment``); an ordinary file is used whole."""
     files: list[Path] = [path]
-    lines = _read(path).splitlines()
+    lines, marker = _section(split_lines(read_source(path)), stage, path)
     vi = next((i for i, line in enumerate(lines) if _VERSION.match(line)), None)
     if vi is None:
-        raise ShaderError(f"{path}:1: no #version line (the course uses '#version 330 core')")
+        where = f" in its {stage} section" if marker else ""
+        raise ShaderError(f"{path}:{marker or 1}: no #version line{where} (the course uses "
+                          "'#version 330 core')")
     out = lines[: vi + 1]
     out += [f"#define {k} {int(v)}" for k, v in defines]
     out.append(f"#line {vi + 2} 0")
     out += _expand_lines(lines[vi + 1 :], vi + 2, 0, path, root, files, depth=0)
-    return Source("\n".join(out) + "\n", tuple(files))
+    return Source("\n".join(out) + "\n", tuple(files), stage)
 
 
 def _expand_lines(
@@ -135,36 +247,63 @@ def _expand_lines(
         files.append(inc)
         k = len(files) - 1
         out.append(f"#line {k * LINE_BASE + 1} {k}")
-        out += _expand_lines(_read(inc).splitlines(), 1, k, inc, root, files, depth + 1)
+        out += _expand_lines(split_lines(read_source(inc)), 1, k, inc, root, files, depth + 1)
         out.append(f"#line {string * LINE_BASE + n + 1} {string}")
     return out
 
 
-# Mesa: "0:12(5): error: ...", others: "0(12) : error ..."
-_DIAG = re.compile(r"^\s*(\d+)[:(](\d+)\)?(?:\((\d+)\))?\s*:\s*(error|warning)\s*:?\s*(.*)$",
-                   re.I)
+# Mesa: "0:12(5): error: ...", "0:2(1): preprocessor error: ...", others: "0(12) : error ..."
+_DIAG = re.compile(r"^\s*(\d+)[:(](\d+)\)?(?:\((\d+)\))?\s*:\s*"
+                   r"((?:preprocessor\s+)?(?:error|warning))\s*:?\s*(.*)$", re.I)
 
 
-def map_log(log: str, files: tuple[Path, ...]) -> list[str]:
-    """Driver log lines → ``file:line: error: message`` for the lines that carry a location."""
+def _located(log: str, files: tuple[Path, ...]) -> list[tuple[Path, str]]:
     out = []
-    for raw in log.splitlines():
+    for raw in split_lines(log):
         m = _DIAG.match(raw)
         if not m:
             continue
-        s, line, kind, msg = int(m.group(1)), int(m.group(2)), m.group(4).lower(), m.group(5)
+        s, line, msg = int(m.group(1)), int(m.group(2)), m.group(5)
+        kind = " ".join(m.group(4).lower().split())
         if line > LINE_BASE:  # an included file's line: trust the file it encodes
             s, line = divmod(line, LINE_BASE)
         where = files[s] if 0 <= s < len(files) else Path(f"<source {s}>")
-        out.append(f"{where}:{line}: {kind}: {msg.strip()}")
+        out.append((where, f"{where}:{line}: {kind}: {msg.strip()}"))
     return out
 
 
-def compile_error(stage: str, log: str, source: Source | None, spec: ProgramSpec) -> ShaderError:
-    """A moderngl compile/link failure → :class:`ShaderError` naming files and their lines."""
-    mapped = map_log(log, source.files) if source else []
-    if mapped:
-        return ShaderError("\n".join(mapped))
-    detail = " ".join(line.strip() for line in log.splitlines()
+def map_log(log: str, files: tuple[Path, ...]) -> list[str]:
+    """Driver log lines → ``file:line: error: message`` (``preprocessor error`` for Mesa's
+    preprocessor) for the lines that carry a location."""
+    return [text for _, text in _located(log, files)]
+
+
+def _failed_stage(stage: str, log: str, source: Source | None,
+                  spec: ProgramSpec) -> str | None:
+    if stage == "linking" or "Linker" in log:
+        return "link"
+    if source is not None and source.stage is not None:
+        return source.stage
+    if "vertex_shader" in log:
+        return "vertex"
+    if "fragment_shader" in log:
+        return "fragment"
+    if source is not None and source.files and spec.vertex != spec.fragment:
+        return "vertex" if source.files[0] == spec.vertex else "fragment"
+    return None
+
+
+def compile_error(stage: str, log: str, source: Source | None, spec: ProgramSpec
+                  ) -> CompileError:
+    """A moderngl compile/link failure → :class:`CompileError` naming files and their lines,
+    with the stage that failed."""
+    failed = _failed_stage(stage, log, source, spec)
+    located = _located(log, source.files) if source else []
+    if located:
+        return CompileError("\n".join(text for _, text in located), failed, located[0][0])
+    detail = " ".join(line.strip() for line in split_lines(log)
                       if line.strip() and not set(line.strip()) <= {"="})
-    return ShaderError(f"{spec.vertex} + {spec.fragment}: {stage} failed: {detail[:2000]}")
+    files = (f"{spec.vertex}" if spec.vertex == spec.fragment
+             else f"{spec.vertex} + {spec.fragment}")
+    return CompileError(f"{files}: {stage} failed: {detail[:2000]}", failed,
+                        source.files[0] if source and source.files else None)

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from . import transforms as tf
 from .capture import Capture, CapturedDraw
 from .errors import LimitExceeded
+from .gl.binding import MV, MVP, VP
 from .gl.programs import Program
 from .gl.resources import Gpu, f32, i32
 from .glsl import ProgramSpec
@@ -122,6 +123,7 @@ class _Binding:
     def __init__(self, program: Program, scene: ResolvedScene, camera: Camera) -> None:
         self.program = program
         self.camera = camera
+        self._vp = tf.identity()  #: projection · view, float64 (for a shader's combined matrix)
         p = program
         origin = camera.origin
         lights = scene.scene.lights
@@ -153,6 +155,20 @@ class _Binding:
         p.set("viewMatrix", tf.to_gl(camera.view))
         p.set("projectionMatrix", tf.to_gl(camera.projection))
         p.set("cameraPosition", f32(camera.eye - camera.origin))
+        if p.per_camera or p.per_draw:  # a combined matrix: the same float64 matrices' product
+            self._vp = camera.projection @ camera.view
+            p.set(VP, _product_to_gl(self._vp))
+
+    def draw(self, d: _Draw) -> Program:
+        """The program, holding this scene's lights and camera and ``d``'s model (and the
+        products of a shader that takes them combined), ready to draw."""
+        p = self.claim()
+        p.set("modelMatrix", d.model)
+        p.set("normalMatrix", d.normal)
+        if p.per_draw:
+            p.set(MVP, _product_to_gl(self._vp @ d.world))
+            p.set(MV, _product_to_gl(self.camera.view @ d.world))
+        return p
 
     def claim(self) -> Program:
         """The program, holding this scene's lights and camera (re-uploaded if needed)."""
@@ -167,6 +183,13 @@ class _Draw:
     model: bytes  #: modelMatrix as uploaded (eye-relative in float64 mode)
     normal: bytes  #: normalMatrix (float64 or float32 inverse, per precision)
     material: tuple[tuple[str, bytes], ...]
+    world: tf.Mat4  #: the float64 model matrix ``model`` is made of (for MVP and MV)
+
+
+def _product_to_gl(m: tf.Mat4) -> bytes:
+    """A combined matrix → float32 column-major bytes; its entries clipped to float32's
+    range (each factor fits, their product may not)."""
+    return tf.to_gl(np.clip(m, -tf.FLOAT32_MAX, tf.FLOAT32_MAX))
 
 
 def _draws(scene: ResolvedScene, camera: Camera) -> list[_Draw]:
@@ -190,7 +213,7 @@ def _draws(scene: ResolvedScene, camera: Camera) -> list[_Draw]:
             ("specularModel", i32(SPECULAR.get(str(m.shader), 0))),
             ("unlitMaterial", i32(int(m.shader == "constant"))),
         )
-        out.append(_Draw(it, tf.to_gl(model), tf.to_gl(tf.normal_for_gl(normal)), mat))
+        out.append(_Draw(it, tf.to_gl(model), tf.to_gl(tf.normal_for_gl(normal)), mat, model))
     return out
 
 
@@ -329,11 +352,10 @@ class SceneRenderer:
         skipped: list[int] = []
         first = 0
         for d in self._draws:
-            p = self._binding(d.item.program, "").claim()
-            p.set("modelMatrix", d.model)
-            p.set("normalMatrix", d.normal)
+            p = self._binding(d.item.program, "").draw(d)
             for name, data in d.material:
                 p.set(name, data)
+            p.flush()
             vao = gpu.vertex_array(d.item.mesh, p)
             n = len(d.item.mesh.vertices)
             if feedback is None or buf is None or first + n > budget:
@@ -374,10 +396,9 @@ class SceneRenderer:
         gpu.begin_pass(fbo, (0.0, 0.0, 0.0, 0.0))
         ctx.viewport = (0, 0, w, h)
         for d in self._draws:
-            p = self._binding(d.item.program, "id.frag").claim()
-            p.set("modelMatrix", d.model)
-            p.set("normalMatrix", d.normal)
+            p = self._binding(d.item.program, "id.frag").draw(d)
             p.set("objectId", i32(d.item.index + 1))
+            p.flush()
             gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
         buf: NDArray[np.uint16] = gpu.scratch("id", (h, w), np.uint16)
         fbo.read_into(buf, components=1, dtype="u2", alignment=1)

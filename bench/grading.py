@@ -1,9 +1,10 @@
 """Grading time: per submission, and for a class of 100 on this machine.
 
-    python -m bench.grading [--copies 100] [--workers 1 2] [--time-limit 10]
+    python -m bench.grading [--copies 100] [--workers 1 2] [--time-limit 10] [--class DIR]
 
-The class is the synthetic one under tests/submissions (correct, model_normals, leak,
-aspect43, broken, secret, endless) cycled to ``--copies`` submissions, graded with the
+The class is a synthetic one (default tests/submissions: correct, model_normals, leak,
+aspect43, broken, secret, endless; tests/submissions_styles: shaders in the styles students
+write) cycled to ``--copies`` submissions, graded with the
 default rubric (rubrics/lecture6.json) except for the wall-clock limit, which the endless
 loop always runs into: ``--time-limit`` seconds (the rubric's own limit would make every
 endless copy cost that much worker time and say nothing about grading).
@@ -32,13 +33,13 @@ from bench.support.workload import ROOT
 CLASS = ROOT / "tests" / "submissions"
 
 
-def make_class(folder: Path, copies: int) -> None:
-    kinds = sorted(p.name for p in CLASS.iterdir() if p.is_dir())
+def make_class(folder: Path, copies: int, source: Path = CLASS) -> None:
+    kinds = sorted(p.name for p in source.iterdir() if p.is_dir())
     folder.mkdir(parents=True)
     (folder.parent / "secret").write_text("not for students\n")
     for i in range(copies):
         kind = kinds[i % len(kinds)]
-        shutil.copytree(CLASS / kind, folder / f"{i:03d}_{kind}")
+        shutil.copytree(source / kind, folder / f"{i:03d}_{kind}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,14 +51,17 @@ def main(argv: list[str] | None = None) -> int:
                          "(default 1 2)")
     ap.add_argument("--time-limit", type=float, default=10.0,
                     help="the rubric's wall-clock limit per submission, s (default 10)")
+    ap.add_argument("--class", dest="klass", type=Path, default=CLASS,
+                    help="the class to cycle (default tests/submissions)")
     args = ap.parse_args(argv)
     rubric = with_limits(load_rubric(default_rubric_path()), seconds=args.time_limit)
-    print(f"{os.cpu_count()} cores; {args.copies} submissions (the 7 synthetic ones cycled); "
+    print(f"{os.cpu_count()} cores; {args.copies} submissions (the class "
+          f"{args.klass.name} cycled); "
           f"time limit {args.time_limit:g} s")
     summary = []
     with tempfile.TemporaryDirectory(prefix="bench-grading-") as tmp:
         subs = Path(tmp) / "base" / "class"
-        make_class(subs, args.copies)
+        make_class(subs, args.copies, args.klass)
         for workers in args.workers:
             out = Path(tmp) / f"out{workers}"
             t0 = time.perf_counter()

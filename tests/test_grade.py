@@ -44,7 +44,8 @@ EXPECTED: dict[str, dict[str | None, tuple[str, set[str]]]] = {
                       "phong_specular": ("fail", {"mismatch"})},
     "leak": {"wrong_side": ("fail", {"leak"})},
     "aspect43": {"no_deform": ("fail", {"missing_input", "deform"})},
-    "broken": {None: ("", {"compile_error"}),
+    # a shader that does not compile draws nothing: it does not count for its role
+    "broken": {None: ("", {"compile_error"}), "models": ("fail", {"missing_role"}),
                **{i: ("not_run", set()) for i in ("phong_ambient", "phong_diffuse",
                                                   "phong_specular", "wrong_side",
                                                   "no_deform")}},
@@ -56,7 +57,7 @@ EXPECTED: dict[str, dict[str | None, tuple[str, set[str]]]] = {
                 **{i: ("not_run", set()) for i in ("phong_diffuse", "phong_specular",
                                                    "wrong_side", "no_deform")}},
 }
-SCORES = {"correct": 10, "model_normals": 6, "leak": 8, "aspect43": 8, "broken": 1,
+SCORES = {"correct": 10, "model_normals": 6, "leak": 8, "aspect43": 8, "broken": 0,
           "secret": 0, "endless": 1}
 
 
@@ -276,18 +277,15 @@ def test_links_out_and_missing_inputs(tmp_path: Path, _gpu_session: Any) -> None
     assert "#include" in rep["findings"][0]["message"]
     assert [f["code"] for f in _report(out, "linked_folder")["findings"]] == ["unsafe_path"]
 
-    # a missing input is a finding of the items that need it, not a crash
+    # a shininess written into the shader (40, as the lecture asks) is graded as written:
+    # its image is fitted, and the fit finds the lecture's h
     rep = _report(out, "hard_coded")
     by = {i["id"]: i for i in rep["items"]}
-    for item in ("phong_specular", "wrong_side"):
-        (f,) = by[item]["findings"]
-        assert f["code"] == "missing_input" and f["evidence"]["missing"] == [
-            "materialShininess"], f
-        assert "shininess" in f["message"]  # an accepted alias
-        assert by[item]["status"] == "fail"
-    assert by["phong_specular"]["measures"]["failing_pixels"] == 0  # h = 40 happens to match
-    assert all(by[i]["status"] == "pass" for i in ("phong_ambient", "phong_diffuse",
-                                                   "models", "no_deform"))
+    assert all(by[i]["status"] == "pass" and not by[i]["findings"] for i in by), by
+    model = by["phong_specular"]["measures"]["fitted"]
+    assert abs(model["shininess"] - 40) <= 2 and model["specular"] == pytest.approx(
+        [1, 1, 1], abs=0.02)
+    assert by["phong_specular"]["measures"]["unexplained_pixels"] == 0
 
     # a wrong specular that is not about the normals gets no hint about the normal matrix
     by = {i["id"]: i for i in _report(out, "blinn_in_phong")["items"]}

@@ -1,20 +1,29 @@
 """A linked GL program and how to feed it: built from a :class:`~batchrender.glsl.ProgramSpec`,
-its attributes and uniforms bound to canonical inputs through an alias table."""
+its active inputs read from the driver and bound to canonical inputs (:mod:`.binding`: the
+alias table, then normalised names, then roles by type)."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import moderngl
 
 from ..errors import ShaderError
 from ..glsl import ProgramSpec, Source, compile_error, expand, shader_dir
+from .binding import MV, MVP, VP, BlockData, Row, bind, binding_rows, unfed
+
+__all__ = ["Program", "binding_rows", "build_program", "unfed"]
 
 
 @dataclass(eq=False)
 class Program:
-    """A linked program and how to feed it: the attribute names at locations 0 and 1, and
-    the uniform name each canonical input maps to (absent ones are simply not set)."""
+    """A linked program and how to feed it: the attribute names of position and normal, the
+    whole uniform each canonical input feeds by name (``uniforms``, for checks), and the
+    binding table (``binding``: every active input and what feeds it; ``unfed``: the rows
+    nothing feeds). :meth:`set` writes a canonical input (or a product: ``binding.VP``,
+    ``MVP``, ``MV``) into every input it feeds, converted to each one's type."""
 
     spec: ProgramSpec
     glo: moderngl.Program
@@ -24,17 +33,66 @@ class Program:
     #: whose scene uniforms (lights, camera) the program holds now: programs are shared by
     #: every scene using the variant, so a renderer re-uploads when it is not the owner
     owner: object | None = field(default=None, repr=False)
+    binding: tuple[Row, ...] = field(default=(), repr=False)
+    writers: Mapping[str, tuple[_Writes, ...]] = field(default_factory=dict, repr=False)
+    blocks: tuple[BlockData, ...] = field(default=(), repr=False)
+    #: canonical inputs the program reads: directly, inside a product, or as a member
+    reads: frozenset[str] = field(default=frozenset(), repr=False)
+    #: the products the renderer computes for this program: per camera (VP), per draw (MVP, MV)
+    per_camera: bool = field(default=False, init=False, repr=False)
+    per_draw: bool = field(default=False, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.writers and self.uniforms:  # built by hand: plain, same-type uniforms
+            self.writers = {c: (_PlainWriter(u),) for c, u in self.uniforms.items()}
+        if not self.reads:
+            self.reads = frozenset(self.writers) | frozenset(self.uniforms)
+        self.per_camera = VP in self.writers
+        self.per_draw = MVP in self.writers or MV in self.writers
 
     def set(self, canonical: str, data: bytes) -> None:
-        """Write ``data`` (float32 or int32 bytes) to the uniform, truncated to its declared
-        size, or zero-padded when an array holds more elements than given."""
-        u = self.uniforms.get(canonical)
-        if u is not None:
-            nbytes = _uniform_bytes(u)
-            u.write(data[:nbytes] if len(data) > nbytes else data.ljust(nbytes, b"\0"))
+        """Write ``data`` (float32 or int32 bytes, as the renderer packs the canonical input:
+        ``binding.SOURCES``) into every input it feeds, as that input's type: truncated to
+        its declared size, or zero-padded when an array holds more elements than given."""
+        for w in self.writers.get(canonical, ()):
+            w.write(data)
 
     def has(self, canonical: str) -> bool:
-        return canonical in self.uniforms
+        """Whether the program reads ``canonical`` (as itself, inside a combined matrix, or
+        as a member of a struct, array or uniform block)."""
+        return canonical in self.reads
+
+    def flush(self) -> None:
+        """Before a draw: upload the uniform blocks written since and bind each to its
+        binding point (other programs use the same points). Nothing without blocks."""
+        for b in self.blocks:
+            b.bind()
+
+    def release(self) -> None:
+        """Release the GL program and its uniform blocks' buffers (the context current)."""
+        for b in self.blocks:
+            b.buffer.release()
+        self.glo.release()
+
+    @property
+    def unfed(self) -> list[Row]:
+        """The rows of active inputs nothing feeds (they stay 0)."""
+        return [r for r in self.binding if r.fed_by is None]
+
+
+class _Writes(Protocol):
+    def write(self, data: bytes) -> None: ...
+
+
+class _PlainWriter:
+    """A uniform written as given (a Program built by hand, without a binding)."""
+
+    def __init__(self, u: moderngl.Uniform) -> None:
+        self.u = u
+
+    def write(self, data: bytes) -> None:
+        nbytes = _uniform_bytes(self.u)
+        self.u.write(data[:nbytes] if len(data) > nbytes else data.ljust(nbytes, b"\0"))
 
 
 def _uniform_bytes(u: moderngl.Uniform) -> int:
@@ -49,9 +107,10 @@ def build_program(ctx: moderngl.Context, spec: ProgramSpec, fragment_override: s
     attributes and uniforms to canonical inputs by ``aliases``. A compile or link error is a
     :class:`ShaderError` at the shader's own file and line."""
     root = spec.root or spec.vertex.parent
-    vs = expand(spec.vertex, spec.defines, root)
+    vs = expand(spec.vertex, spec.defines, root, stage="vertex")  # a #type file's section
     frag = shader_dir() / fragment_override if fragment_override else spec.fragment
-    fs = expand(frag, spec.defines, shader_dir() if fragment_override else root)
+    fs = expand(frag, spec.defines, shader_dir() if fragment_override else root,
+                stage="fragment")
     try:
         # every program can write gl_Position to a feedback buffer (the resolution check)
         glo = ctx.program(vertex_shader=vs.text, fragment_shader=fs.text,
@@ -61,30 +120,12 @@ def build_program(ctx: moderngl.Context, spec: ProgramSpec, fragment_override: s
         stage_src = vs if "vertex_shader" in msg else fs if "fragment_shader" in msg else None
         stage = "linking" if "Linker" in msg else "compiling"
         raise compile_error(stage, msg, stage_src, spec) from None
-    attrs: dict[int, str] = {}
-    uniforms_by_name: dict[str, moderngl.Uniform] = {}
-    for name in glo:
-        member = glo[name]
-        if isinstance(member, moderngl.Attribute):
-            attrs[int(member.location)] = name
-        elif isinstance(member, moderngl.Uniform):
-            uniforms_by_name[name.removesuffix("[0]")] = member
-    # attributes by location (0 position, 1 normal); by name first when the alias table
-    # lists "position"/"normal" (the grader's, for shaders without layout qualifiers)
-    present = set(attrs.values())
-    pos = next((n for n in aliases.get("position", ()) if n in present), None)
-    nrm = next((n for n in aliases.get("normal", ()) if n in present and n != pos), None)
-    pos = pos if pos is not None else (attrs.get(0) if attrs.get(0) != nrm else None)
-    nrm = nrm if nrm is not None else (attrs.get(1) if attrs.get(1) != pos else None)
-    unknown = sorted(loc for loc, n in attrs.items() if n not in (pos, nrm))
+    b = bind(ctx, glo, aliases)
+    pos, nrm = b.attributes
+    unknown = sorted(int(m.location) for n in glo
+                     if isinstance(m := glo[n], moderngl.Attribute) and n not in (pos, nrm))
     if unknown:
         raise ShaderError(f"{spec.vertex}: inputs at locations {unknown}; only 0 (position) "
                           "and 1 (normal) are provided")
-    uniforms = {}
-    for canonical, names in aliases.items():
-        if canonical in ("position", "normal"):
-            continue  # attributes, bound above
-        found = next((n for n in names if n in uniforms_by_name), None)
-        if found is not None:
-            uniforms[canonical] = uniforms_by_name[found]
-    return Program(spec, glo, (pos, nrm), uniforms, (vs, fs))
+    return Program(spec, glo, (pos, nrm), b.uniforms, (vs, fs), binding=b.rows,
+                   writers=b.writers, blocks=b.blocks, reads=b.reads)

@@ -164,7 +164,7 @@ class Gpu:
             if isinstance(p, Program):
                 for vk in [vk for vk in self._vaos if vk[1] == id(p)]:
                     self._vaos.pop(vk).release()
-                p.glo.release()
+                p.release()
                 p.owner = None
         idle_meshes = [k for k in self._vbos if k not in live_meshes]
         kept, count = sum(self._vbos[k].size for k in idle_meshes), len(idle_meshes)
@@ -290,7 +290,7 @@ class Gpu:
         self._fbos.clear()
         for p in self._programs.values():
             if isinstance(p, Program):
-                p.glo.release()
+                p.release()
                 p.owner = None
         self._vaos.clear()
         self._vbos.clear()

@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ContextUnavailable
     from .rubric import RubricError, default_rubric_path, load_rubric, with_limits
-    from .runner import discover, grade_class
+    from .runner import discover, grade_class, skipped
 
     if importlib.util.find_spec("flip_evaluator") is None:
         print("batchrender grade: needs the flip-evaluator package (NVIDIA's FLIP metric): "
@@ -55,10 +55,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"batchrender grade: {e}", file=sys.stderr)
         return EXIT_USAGE
     subs = discover(args.submissions)
+    hidden = skipped(args.submissions)
+    unseen = (f"skipped {len(hidden)} folder{'s' if len(hidden) > 1 else ''} whose name "
+              f"starts with '.': {', '.join(hidden)}" if hidden else "")
     if not subs:
-        print(f"batchrender grade: no submission folders in {args.submissions}",
-              file=sys.stderr)
+        print(f"batchrender grade: no submission folders in {args.submissions}"
+              + (f" ({unseen})" if unseen else ""), file=sys.stderr)
         return EXIT_USAGE
+    if unseen:
+        print(f"batchrender grade: {unseen} (rename one to grade it)", file=sys.stderr)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
     try:
         results, timings = grade_class(subs, rubric, args.out, workers=args.workers,
@@ -68,5 +73,6 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     bad = [t for t in timings if t.outcome != "graded"]
     print(f"graded {len(results)} submissions; {len(bad)} hit a limit or failed; "
-          f"summary: {args.out / 'summary.csv'}, page: {args.out / 'index.html'}")
+          + (f"{unseen}; " if unseen else "")
+          + f"summary: {args.out / 'summary.csv'}, page: {args.out / 'index.html'}")
     return EXIT_FAILED if bad else EXIT_OK

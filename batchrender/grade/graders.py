@@ -8,25 +8,30 @@ rubric item: :func:`grade_match`, :func:`grade_leak`, :func:`grade_scene_shaders
 :func:`grade_deform`. Every message names files relative to the submission's folder.
 
 Roles: a material's role is its built-in shader's name, or for the student's own GLSL the
-first role of ``rubric.submission.roles`` one of whose words occurs in the fragment file's
-name, then the vertex file's, then the material's name (case-insensitive).
+role the fragment file's name gives, else the vertex file's, else the material's name
+(:func:`batchrender.grade.files.role_of`: the rubric's words and the spellings students
+use, then the words that describe a role). A folder without the rubric's scene file is
+graded in the rubric's own scene, its files paired by role (:mod:`batchrender.grade.files`).
 """
 
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import BatchrenderError, SceneError, ShaderError
 from ..frame_check import BodyMeasure, FrameChecker
+from ..gl.binding import binding_rows, unfed
 from ..gl.programs import Program
 from ..gl.resources import Gpu
-from ..glsl import ProgramSpec
+from ..glsl import CompileError, ProgramSpec
 from ..meshes import MeshLibrary
 from ..records import Failure
 from ..render import SceneRenderer
@@ -41,9 +46,10 @@ from ..scene import (
     Material,
     Scene,
     parse_scene,
+    validate_scene,
 )
 from ..sizes import parse_size, size_key
-from . import probes
+from . import files, fit, probes
 from .results import Finding, ItemResult
 from .rubric import (
     ATTRIBUTE_INPUTS,
@@ -91,10 +97,17 @@ class Submission:
     bodies: list[Body]
     programs: dict[ProgramSpec, Program] = field(default_factory=dict)
     broken: dict[ProgramSpec, str] = field(default_factory=dict)  #: spec → compile error
+    #: spec → what failed to compile, e.g. "the vertex shader lit.vert" (see compile_failure)
+    failed: dict[ProgramSpec, str] = field(default_factory=dict)
 
     @property
     def base(self) -> Path:
         return self.resolved.base_dir.resolve()
+
+    def compile_failure(self, spec: ProgramSpec) -> str:
+        """Which stage and file of ``spec`` did not compile, as a sentence:
+        "the vertex shader lit.vert does not compile"."""
+        return self.failed.get(spec, "the program does not compile")
 
 
 class Context:
@@ -103,12 +116,28 @@ class Context:
     def __init__(self, rubric: Rubric, gpu: Gpu, meshes: MeshLibrary, root: Path) -> None:
         self.rubric, self.gpu, self.meshes, self.root = rubric, gpu, meshes, root
         self._references: dict[str, probes.Shot] = {}
+        self._bases: dict[str, probes.Bases] = {}
 
     def text(self, message: str) -> str:
-        """A message with the submission's absolute folder removed (files relative to it)."""
-        for prefix in {str(self.root), str(self.root.resolve())}:
-            message = message.replace(prefix + "/", "").replace(prefix, ".")
+        """A message with the submission's folder removed (files relative to it), whether
+        the folder was given relative or absolute: its resolved, absolute and given forms,
+        longest first, each only where a whole path starts (not inside a longer one), so the
+        same message comes out of every run from every working directory."""
+        forms = {str(p) for p in (self.root.resolve(), self.root.absolute(), self.root)}
+        for prefix in sorted(forms - {".", ""}, key=lambda f: (-len(f), f)):
+            message = re.sub(r"(?<![\w./-])" + re.escape(prefix) + r"(?:/|(?![\w.-]))",
+                             lambda m: "" if m.group(0).endswith("/") else ".", message)
         return message
+
+    def bases(self, probe: str, shader: str, size: str, uniform: bool = False) -> probes.Bases:
+        """The reference's per-term float images of a probe (:mod:`.fit`; ``uniform``: of
+        its uniform-scale variant), made once."""
+        key = json.dumps(["bases", probe, shader, size, uniform])
+        hit = self._bases.get(key)
+        if hit is None:
+            hit = self._bases[key] = probes.bases(self.gpu, self.meshes, self.rubric, probe,
+                                                  shader, self.root, size, uniform)
+        return hit
 
     def reference(self, probe: str, shader: str, variant: MaterialVariant, size: str,
                   uniform: bool = False) -> probes.Shot:
@@ -130,12 +159,7 @@ def material_role(name: str, material: Material, rubric: Rubric) -> tuple[str | 
     sh = material.shader
     if not isinstance(sh, CustomShader):
         return str(sh), False
-    for text in (Path(sh.fragment).stem, Path(sh.vertex).stem, name):
-        low = text.lower()
-        for role, words in rubric.submission.roles.items():
-            if any(w.lower() in low for w in words):
-                return role, True
-    return None, True
+    return files.role_of([Path(sh.fragment).stem, Path(sh.vertex).stem, name], rubric), True
 
 
 def _unsafe_paths(raw: Any, base: Path, scene_rel: str) -> list[Finding]:
@@ -175,8 +199,10 @@ def _builtin_triangles(spec: BuiltinMesh) -> int:
 
 
 def preflight(ctx: Context, folder: Path) -> tuple[Submission | None, list[Finding]]:
-    """Load the student's scene inside the sandbox and the limits; compile its programs."""
-    rubric, findings = ctx.rubric, []
+    """Load the student's scene inside the sandbox and the limits; compile its programs.
+    A folder without the rubric's scene file: its shaders paired by role and graded in the
+    rubric's own scene (:func:`_without_scene`)."""
+    rubric = ctx.rubric
     rel = rubric.submission.scene
     if folder.is_symlink():
         return None, [Finding("unsafe_path", None, "the submission folder is a link; "
@@ -185,8 +211,9 @@ def preflight(ctx: Context, folder: Path) -> tuple[Submission | None, list[Findi
     try:
         scene_path = resolve_inside(root, rel)
     except UnsafePath as e:
-        code = "unsafe_path" if is_escape(str(e)) else "missing_scene"
-        return None, [Finding(code, None, f"{rel}: {e}", {"file": rel})]
+        if is_escape(str(e)):
+            return None, [Finding("unsafe_path", None, f"{rel}: {e}", {"file": rel})]
+        return _without_scene(ctx, root, f"{rel}: {e}")
     try:
         if scene_path.stat().st_size > MAX_FILE_BYTES:
             return None, [Finding("scene_error", None, f"{rel}: larger than {MAX_FILE_BYTES} "
@@ -207,29 +234,52 @@ def preflight(ctx: Context, folder: Path) -> tuple[Submission | None, list[Findi
         scene = parse_scene(text, scene_rel)
     except SceneError as e:
         return None, [Finding("scene_error", None, ctx.text(str(e)), {"file": scene_rel})]
-    limit = _limits(ctx, scene, base, scene_rel)
+    return _load(ctx, root, scene, scene_path, scene_rel)
+
+
+def _load(ctx: Context, root: Path, scene: Scene, scene_path: Path, scene_rel: str,
+          roles: dict[str, str] | None = None, findings: Sequence[Finding] = ()
+          ) -> tuple[Submission | None, list[Finding]]:
+    """A validated scene → its :class:`Submission` (limits, resolve, roles, programs).
+    ``roles``: material → role, where the grader paired the files (no role from names)."""
+    rubric, out = ctx.rubric, list(findings)
+    limit = _limits(ctx, scene, scene_path.parent, scene_rel)
     if limit:
-        return None, limit
+        return None, out + limit
     # the rubric decides sizes; quality knobs off (they change no silhouette and cost memory)
     scene = scene.model_copy(update={"render": scene.render.model_copy(
         update={"msaa": 0, "supersample": 1})})
     try:
         resolved = resolve(scene, scene_path, ctx.meshes, "scene")
     except SceneError as e:
-        return None, [Finding("scene_error", None, ctx.text(str(e)), {"file": scene_rel})]
+        out.append(Finding("scene_error", None, ctx.text(str(e)), {"file": scene_rel}))
+        return None, out
     triangles = sum(it.mesh.triangles for it in resolved.items)
     if triangles > rubric.limits.triangles:
-        return None, [Finding("limit_triangles", None,
-                              f"{scene_rel}: {triangles} triangles; the rubric allows "
-                              f"{rubric.limits.triangles}",
-                              {"triangles": triangles, "limit": rubric.limits.triangles})]
+        out.append(Finding("limit_triangles", None,
+                           f"{scene_rel}: {triangles} triangles; the rubric allows "
+                           f"{rubric.limits.triangles}",
+                           {"triangles": triangles, "limit": rubric.limits.triangles}))
+        return None, out
     bodies = []
     for it in resolved.items:
         role, own = material_role(it.material_name, it.material, rubric)
+        if roles and it.material_name in roles:
+            role = roles[it.material_name]
         sh = it.material.shader
         bodies.append(Body(it.index, it.name, it.material_name, role, own, it.program,
                            sh.vertex if isinstance(sh, CustomShader) else None,
                            sh.fragment if isinstance(sh, CustomShader) else None))
+    nameless = [b for b in bodies if b.own and b.role is None]
+    if nameless:
+        which = list(dict.fromkeys(f"'{b.material}' ({b.vertex} + {b.fragment})"
+                                   for b in nameless))
+        out.append(Finding("no_role", None,
+                           f"{scene_rel}: no role found for the material"
+                           f"{'s' if len(which) > 1 else ''} {', '.join(which)}, so no check "
+                           f"grades {'them' if len(which) > 1 else 'it'}: "
+                           f"{files.naming_hint(rubric)}; or put the word in the material's "
+                           "name", {"materials": sorted({b.material for b in nameless})}))
     sub = Submission(root, scene_rel, resolved, bodies)
     for spec in resolved.programs:
         try:
@@ -237,10 +287,75 @@ def preflight(ctx: Context, folder: Path) -> tuple[Submission | None, list[Findi
         except ShaderError as e:
             msg = ctx.text(str(e))
             sub.broken[spec] = msg
+            sub.failed[spec] = _what_failed(ctx, spec, e, msg)
+            if any(f.message == msg for f in out):
+                continue  # one vertex shader shared by several programs: said once
             code = "unsafe_path" if "#include" in msg and is_escape(msg) else "compile_error"
-            findings.append(Finding(code, None, msg, {"program": ctx.text(spec.label),
-                                                      "lines": msg.splitlines()[:20]}))
-    return sub, findings
+            out.append(Finding(code, None, msg, {"program": ctx.text(spec.label),
+                                                 "lines": msg.splitlines()[:20]}))
+    return sub, out
+
+
+def _what_failed(ctx: Context, spec: ProgramSpec, e: ShaderError, msg: str) -> str:
+    """"the vertex shader lit.vert does not compile", "the fragment section of x.shader
+    does not compile", "lit.vert + phong.frag do not link" (for the not_run reasons)."""
+    v, f = ctx.text(str(spec.vertex)), ctx.text(str(spec.fragment))
+    stage = e.stage if isinstance(e, CompileError) else None
+    if stage == "link":
+        return f"{v} does not link" if v == f else f"{v} + {f} do not link"
+    if stage not in ("vertex", "fragment"):  # not the driver's: say what the message names
+        stage = ("vertex" if msg.startswith(v) and v != f else
+                 "fragment" if msg.startswith(f) and v != f else None)
+    if stage is None:
+        return f"{v} does not compile" if v == f else f"{v} + {f} do not compile"
+    main = v if stage == "vertex" else f
+    what = f"the {stage} section of {main}" if v == f else f"the {stage} shader {main}"
+    where = ctx.text(str(e.file)) if isinstance(e, CompileError) and e.file else main
+    return what + (f" (in {where}, which it includes)" if where != main else "") + \
+        " does not compile"
+
+
+def _without_scene(ctx: Context, root: Path, why: str) -> tuple[Submission | None,
+                                                                  list[Finding]]:
+    """No scene file: the folder's shader files paired by role (a lone vertex shader serves
+    every role) in the rubric's own scene, one body per role; said in a ``missing_scene``
+    finding (and a ``no_role`` one for files whose role cannot be told)."""
+    rubric = ctx.rubric
+    rel = rubric.submission.scene
+    found = files.shader_files(root, rubric)
+    pairing = files.pair(found, rubric)
+    out: list[Finding] = []
+    if pairing.unnamed:
+        out.append(Finding("no_role", None,
+                           f"no role found for {', '.join(pairing.unnamed)}, so no check "
+                           f"grades {'them' if len(pairing.unnamed) > 1 else 'it'}: "
+                           f"{files.naming_hint(rubric)}", {"files": pairing.unnamed}))
+    also = ""
+    if pairing.unpaired:
+        also += (f"; no vertex shader to pair with {', '.join(pairing.unpaired)} (with "
+                 "several, name each like its fragment shader: phong.vert for phong.frag)")
+    for role, more in pairing.extra.items():
+        also += (f"; also {role}: {', '.join(more)}, not graded (one program per role, the "
+                 "first by name)")
+    evidence = {"file": rel, **pairing.as_dict()}
+    if not pairing.programs:
+        listed = ", ".join(f.rel for f in found)
+        return None, [Finding("missing_scene", None, why + (
+            f"; and none of its shader files ({listed}) could be paired by role to grade "
+            "without it" if found else "; and no shader files (.vert, .frag, .vs, .fs, "
+            ".glsl, …) to grade without it") + also, evidence), *out]
+    described = "; ".join(f"{role}: {v}" + (f" + {f}" if f != v else "")
+                          for role, (v, f) in pairing.programs.items())
+    note = Finding("missing_scene", None,
+                   f"{why}: graded in the rubric's own scene instead, one body per role, "
+                   f"with your shaders paired by role ({described}){also}", evidence)
+    label = f"the rubric's scene (no {rel})"
+    try:
+        scene = validate_scene(files.rubric_scene(rubric, pairing.programs), label)
+    except SceneError as e:
+        return None, [note, *out, Finding("scene_error", None, ctx.text(str(e)))]
+    return _load(ctx, root, scene, root / rel, label, {r: r for r in pairing.programs},
+                 [note, *out])
 
 
 def _limits(ctx: Context, scene: Scene, base: Path, scene_rel: str) -> list[Finding]:
@@ -336,13 +451,34 @@ def _prepare(ctx: Context, sub: Submission, item: MatchItem | LeakItem,
                                   f"shader{extra}: nothing to grade", {"role": item.role}))
         return None
     if body.spec in sub.broken:
-        r.status, r.reason = "not_run", f"{body.fragment} does not compile (see compile_error)"
+        r.status, r.reason = "not_run", f"{sub.compile_failure(body.spec)} (see compile_error)"
         return None
     missing = missing_inputs(sub.programs[body.spec], item.requires)
+    if fitted(missing):  # coefficients written into the shader: fitted, not failed
+        missing = [m for m in missing if m not in TERM_INPUTS]
     if missing:
         r.findings.append(_input_finding(ctx, item.id, f"{body.vertex} + {body.fragment}",
                                          missing))
+    program = sub.programs[body.spec]
+    r.bindings = binding_rows(program)
+    for message in unfed(program):
+        r.findings.append(Finding("unfed_input", item.id,
+                                  f"{body.vertex} + {body.fragment}: {message}",
+                                  {"shader": f"{body.vertex} + {body.fragment}"}))
     return body, missing
+
+
+#: the material's coefficients; a shader that does not read one of them has it written in
+#: (the course template's grey ambient, its own colour, h as a literal), so its terms cannot
+#: be switched on one at a time: its image is fitted instead (batchrender.grade.fit)
+TERM_INPUTS = ("materialColor", "materialAmbient", "materialDiffuse", "materialSpecular",
+               "materialShininess")
+
+
+def fitted(missing: Sequence[str]) -> bool:
+    """Whether a shader missing these inputs is graded by fitting: it lacks a coefficient
+    input the terms would need to be isolated."""
+    return any(m in TERM_INPUTS for m in missing)
 
 
 # ---- check 1: the image agrees with the reference ---------------------------------------------
@@ -352,6 +488,8 @@ def grade_match(ctx: Context, sub: Submission, item: MatchItem) -> ItemResult:
     if prep is None:
         return r
     body, missing = prep
+    if fitted(missing_inputs(sub.programs[body.spec], item.requires)):
+        return _grade_fitted(ctx, sub, item, body, missing, r)
     data = probes.probe_dict(ctx.rubric, item.probe, _student_shader(body), item.material)
     student = probes.render_probe(ctx.gpu, ctx.meshes, data, sub.base, item.size)
     ref = ctx.reference(item.probe, item.reference, item.material, item.size)
@@ -394,6 +532,129 @@ def grade_match(ctx: Context, sub: Submission, item: MatchItem) -> ItemResult:
     return r
 
 
+@dataclass
+class _Judged:
+    """A fitted shader's term judged on one probe render (see :func:`_judge_fit`)."""
+
+    fit: fit.Fit
+    student: probes.Shot
+    bases: probes.Bases
+    bad: NDArray[np.bool_]
+    shows: int
+    fraction: float
+
+    def ok(self, budget: float) -> bool:
+        return self.fraction <= budget
+
+
+def _judge_fit(ctx: Context, sub: Submission, item: MatchItem, body: Body, term: str,
+               uniform: bool) -> _Judged:
+    """Render the student's shader on the probe (``uniform``: its uniform-scale variant) with
+    its own coefficients, fit it, and find where the fit misses ``term``'s pixels."""
+    data = probes.probe_dict(ctx.rubric, item.probe, _student_shader(body),
+                             MaterialVariant())
+    if uniform:
+        data = probes.uniform_scales(data) or data
+    student = probes.render_probe(ctx.gpu, ctx.meshes, data, sub.base, item.size)
+    bases = ctx.bases(item.probe, item.reference, item.size, uniform)
+    f = fit.fit(student.rgb, student.covered, bases.diffuse, bases.specular)
+    shows = {"ambient": bases.unlit & student.covered,
+             "diffuse": student.covered & (bases.diffuse.max(axis=2) > 1.0 / 255.0),
+             "specular": student.covered
+             & (np.clip(bases.specular, 0, 1) ** max(f.shininess, 1.0) > 16.0 / 255.0)}[term]
+    bad = shows & (np.abs(f.residual).max(axis=2) > item.tolerance.pixel)
+    n = int(shows.sum())
+    return _Judged(f, student, bases, bad, n, int(bad.sum()) / n if n else 0.0)
+
+
+def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
+                  missing: list[str], r: ItemResult) -> ItemResult:
+    """A shader with its coefficients written in: its probe image fitted as ambient +
+    diffuse + specular of the reference's own per-term images; the item's term is judged
+    on what the fit cannot explain where that term shows (docs/grading.md). The ambient
+    term, which no normal enters, is judged with the probe's scales made uniform (so a
+    normal-matrix mistake shows in the diffuse and specular items, not in it); a diffuse or
+    specular term that fails is judged again that way, to tell normals through the model
+    matrix from other mistakes."""
+    tol = item.tolerance
+    term = next((t for t in ("ambient", "diffuse", "specular")
+                 if (getattr(item.material, t) or 0) > 0), "ambient")
+    has_scales = probes.uniform_scales(probes.probe_dict(
+        ctx.rubric, item.probe, item.reference, MaterialVariant())) is not None
+    j = _judge_fit(ctx, sub, item, body, term, uniform=term == "ambient" and has_scales)
+    uniform_ok: bool | None = None
+    if term != "ambient" and has_scales and not j.ok(tol.budget):
+        uniform_ok = _judge_fit(ctx, sub, item, body, term, uniform=True).ok(tol.budget)
+    f, colour = j.fit, j.bases.colour
+    coefficient = {"ambient": f.ambient, "diffuse": f.diffuse, "specular": f.specular}[term]
+    model = f.as_dict(colour)
+    n_bad = int(j.bad.sum())
+    r.measures = {"fitted": model, "term": term, "term_pixels": j.shows,
+                  "unexplained_pixels": n_bad, "unexplained_fraction": j.fraction,
+                  "tolerance": tol.model_dump()}
+    r.images = {"submission": j.student.rgb, "model": _model_image(j.student.rgb, f),
+                "residual": probes.residual_image(f.residual, j.bad)}
+    labels = list(r.images)
+    present = float(coefficient.max()) > 0.02
+    deviations = _deviations(item, term, f, colour)
+    for text in deviations:
+        r.findings.append(Finding("deviation", item.id, f"{body.fragment}: {text} (fitted: "
+                                  f"{model['model']})", {"fitted": model}, labels))
+    if not present:
+        r.findings.append(Finding(
+            "mismatch", item.id,
+            f"no {term} term in {body.fragment}: the fitted model ({model['model']}) has none "
+            "(its coefficients are written into the shader, so its image was fitted)",
+            {"fitted": model, "agrees_with_uniform_scale": uniform_ok}, labels))
+    elif not j.ok(tol.budget):
+        where, why = body.fragment, ""
+        if uniform_ok:
+            where = f"{body.vertex} (or {body.fragment})"
+            why = ("; it agrees once the probe's non-uniform scale is made uniform, so the "
+                   "normals go through mat3(modelMatrix), which skews them under a "
+                   "non-uniform scale: use the normal matrix, "
+                   "transpose(inverse(mat3(modelMatrix)))")
+        r.findings.append(Finding(
+            "mismatch", item.id,
+            f"the {term} term of {where} is not the lecture's: the best fit "
+            f"({model['model']}) leaves {n_bad} of the {j.shows} pixels where it shows "
+            f"({j.fraction:.2%}) off by more than {tol.pixel} levels (budget "
+            f"{tol.budget:.2%}; red in the residual){why}",
+            {"fitted": model, "where": probes.region(j.bad),
+             "agrees_with_uniform_scale": uniform_ok}, labels))
+    _verdict(r, present and j.ok(tol.budget) and not missing and not deviations)
+    return r
+
+
+def _deviations(item: MatchItem, term: str, f: fit.Fit,
+                colour: NDArray[np.float64]) -> list[str]:
+    """What the rubric's ``fitted`` settings refuse in the fitted coefficients of ``term``."""
+    want = item.fitted
+    out = []
+    if term == "ambient" and want.ambient != "either":
+        kind, _ = f.ambient_kind(colour)
+        if kind != want.ambient:
+            out.append(f"the ambient term is {'grey' if kind == 'grey' else 'the colour'}; "
+                       f"the rubric asks for {'grey' if want.ambient == 'grey' else 'the colour'}")
+    if term == "specular" and want.shininess is not None:
+        lo, hi = want.shininess
+        if not lo <= f.shininess <= hi:
+            out.append(f"the shininess is {f.shininess:.3g}; the rubric asks for {lo:g}–{hi:g}")
+    if term == "specular" and want.highlight == "white":
+        s = f.specular
+        if float(s.max() - s.min()) > 0.02:
+            out.append("the highlight is tinted (specular differs between channels); the "
+                       "rubric asks for a white one")
+    return out
+
+
+def _model_image(student: NDArray[np.uint8], f: fit.Fit) -> NDArray[np.uint8]:
+    """The fitted model as an image (the student's image minus the residual)."""
+    out: NDArray[np.uint8] = np.clip(np.rint(student.astype(np.float32) - f.residual), 0,
+                                     255).astype(np.uint8)
+    return out
+
+
 def _agrees_with_uniform_scale(ctx: Context, sub: Submission, item: MatchItem,
                                data: dict[str, Any]) -> bool | None:
     """Whether the student's shader passes the probe with its scales made uniform (None:
@@ -426,12 +687,16 @@ def grade_leak(ctx: Context, sub: Submission, item: LeakItem) -> ItemResult:
     # unlit: a body, and the reference's diffuse term exactly 0 there (N·L ≤ 0)
     unlit = lit.covered & (lit.rgb.max(axis=2) == 0)
     inner = probes.erode(unlit, item.erode)
-    level = student.rgb.max(axis=2)
+    # only the student's own ambient may show there: its level per channel is the most
+    # common value on the unlit side (a constant; a leak covers only part of it)
+    ambient = _own_ambient(student.rgb, inner)
+    level = (student.rgb.astype(np.int16) - ambient[None, None, :]).max(axis=2)
     leak = inner & (level > item.level)
     n = int(leak.sum())
     n_unlit = int(inner.sum())
     where = probes.region(leak)
     r.measures = {"unlit_pixels": n_unlit, "leaking_pixels": n,
+                  "own_ambient": [int(x) for x in ambient],
                   "leaking_fraction": n / n_unlit if n_unlit else 0.0,
                   "brightest": int(level[leak].max()) if n else 0, "where": where,
                   "level": item.level, "erode": item.erode, "budget_pixels": item.budget_pixels}
@@ -444,11 +709,21 @@ def grade_leak(ctx: Context, sub: Submission, item: LeakItem) -> ItemResult:
             "leak", item.id,
             f"specular light on the unlit side ({body.fragment}, probe '{item.probe}'): "
             f"{n} pixels ({r.measures['leaking_fraction']:.1%} of the unlit hemisphere) are "
-            f"brighter than {item.level} levels, up to {r.measures['brightest']}, around "
+            f"brighter than {item.level} levels above the shader's own ambient "
+            f"{tuple(int(x) for x in ambient)}, up to {r.measures['brightest']}, around "
             f"pixel {where.get('centroid')} (box {box}; red in 'where'): specular must be 0 "
             "where N·L < 0", r.measures, list(r.images)))
     _verdict(r, ok and not missing)
     return r
+
+
+def _own_ambient(rgb: NDArray[np.uint8], unlit: NDArray[np.bool_]) -> NDArray[np.int16]:
+    """Per channel, the most common level of ``rgb`` on the ``unlit`` pixels (0 if none)."""
+    out = np.zeros(3, np.int16)
+    if unlit.any():
+        for c in range(3):
+            out[c] = int(np.argmax(np.bincount(rgb[..., c][unlit], minlength=256)))
+    return out
 
 
 # ---- check 3: models and shaders in the student's scene ---------------------------------------
@@ -456,21 +731,28 @@ def grade_scene_shaders(ctx: Context, sub: Submission, item: SceneShadersItem) -
     r = _result(item)
     roles: dict[str, list[str]] = {role: [] for role in item.roles}
     builtin: dict[str, list[str]] = {role: [] for role in item.roles}
+    broken: dict[str, list[str]] = {role: [] for role in item.roles}
     for b in sub.bodies:
         if b.role in roles:
+            if b.own and b.spec in sub.broken:  # a shader that does not compile draws nothing
+                broken[b.role].append(b.name)
+                continue
             (roles if b.own or not item.own_shaders else builtin)[b.role].append(b.name)
     r.measures = {"objects": len(sub.bodies), "min_objects": item.min_objects,
                   "roles": roles, "own_shaders_required": item.own_shaders}
     if len(sub.bodies) < item.min_objects:
         r.findings.append(Finding("too_few_objects", item.id,
-                                  f"{sub.scene_file}: {len(sub.bodies)} bodies; the rubric "
+                                  f"{sub.scene_file}: {len(sub.bodies)} "
+                                  f"bod{'y' if len(sub.bodies) == 1 else 'ies'}; the rubric "
                                   f"asks for at least {item.min_objects}",
                                   {"objects": len(sub.bodies), "min": item.min_objects}))
     for role, names in roles.items():
         if names:
             continue
         also = (f" ({', '.join(builtin[role])} use{'s' if len(builtin[role]) == 1 else ''} "
-                f"the built-in '{role}', which does not count)" if builtin[role] else "")
+                f"the built-in '{role}', which does not count)" if builtin[role] else
+                f" ({', '.join(broken[role])}: the shader does not compile)" if broken[role]
+                else "")
         r.findings.append(Finding("missing_role", item.id,
                                   f"{sub.scene_file}: no body uses your own {role} "
                                   f"shader{also}", {"role": role}))
@@ -518,12 +800,14 @@ def grade_deform(ctx: Context, sub: Submission, item: DeformItem) -> ItemResult:
     by_object: dict[str, list[Failure]] = {}
     for f in failures:
         by_object.setdefault(f.object, []).append(f)
+    shader_of = {b.name: b.vertex for b in sub.bodies if b.vertex}
     for obj, fs in by_object.items():
         worst = max(fs, key=lambda f: f.severity)
         sizes = sorted({z for f in fs for z in (f.size_a, f.size_b)}, key=size_key)
+        by = f" by {shader_of[obj]}" if obj in shader_of else ""
         r.findings.append(Finding(
             "deform", item.id,
-            f"'{obj}' is not drawn where the projection puts it at {', '.join(sizes)}: "
+            f"'{obj}' is not drawn{by} where the projection puts it at {', '.join(sizes)}: "
             f"{worst}; {len(fs)} failed checks",
             {"object": obj, "worst": worst.as_dict(), "failures": len(fs), "sizes": sizes},
             list(r.images)))

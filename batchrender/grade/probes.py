@@ -92,6 +92,62 @@ def render_probe(gpu: Gpu, meshes: MeshLibrary, data: dict[str, Any], base_dir: 
     return Shot(np.ascontiguousarray(frame.rgb), frame.ids >= 0)
 
 
+def render_probe_float(gpu: Gpu, meshes: MeshLibrary, data: dict[str, Any], base_dir: Path,
+                       size: str) -> NDArray[np.float32]:
+    """The probe's colour before 8-bit rounding, ``(H, W, 3) float32`` top row first (the
+    bases of :mod:`batchrender.grade.fit`)."""
+    w, h = parse_size(size)
+    file = base_dir / "scene.json"
+    resolved = resolve(parse_scene(json.dumps(data), str(file)), file, meshes)
+    out: NDArray[np.float32] = np.ascontiguousarray(
+        SceneRenderer(gpu, resolved).render_float(w, h)[..., :3])
+    return out
+
+
+@dataclass(frozen=True)
+class Bases:
+    """A probe's per-term images from the reference shader, before 8-bit rounding:
+    ``diffuse : (H, W, 3)`` (diffuse 1, nothing else; the colour included), ``specular :
+    (H, W)`` (the specular base max(R·V, 0) or max(N·H, 0) where the light falls: specular 1
+    at shininess 1 under the probe's white, unattenuated light), ``unlit`` (covered, and no
+    light falls there) and the probe material's ``colour``."""
+
+    diffuse: NDArray[np.float32]
+    specular: NDArray[np.float32]
+    unlit: Mask
+    colour: NDArray[np.float64]
+
+
+def bases(gpu: Gpu, meshes: MeshLibrary, rubric: Rubric, probe: str, shader: str,
+          base_dir: Path, size: str, uniform: bool = False) -> Bases:
+    """The probe's :class:`Bases` from the reference ``shader`` (a built-in name);
+    ``uniform``: of its :func:`uniform_scales` variant."""
+
+    def scene(variant: MaterialVariant) -> dict[str, Any]:
+        data = probe_dict(rubric, probe, shader, variant)
+        return (uniform_scales(data) or data) if uniform else data
+
+    dif = render_probe_float(gpu, meshes, scene(
+        MaterialVariant(ambient=0.0, diffuse=1.0, specular=0.0)), base_dir, size)
+    spec = render_probe_float(gpu, meshes, scene(
+        MaterialVariant(ambient=0.0, diffuse=0.0, specular=1.0, shininess=1.0)),
+        base_dir, size)[..., 0]
+    shot = render_probe(gpu, meshes, scene(MaterialVariant()), base_dir, size)
+    materials: dict[str, Any] = rubric.probes[probe].get("materials", {})
+    first: dict[str, Any] = next(iter(materials.values()), {})
+    colour = first.get("color", [1.0, 1.0, 1.0])
+    return Bases(dif, np.ascontiguousarray(spec), shot.covered & (dif.max(axis=2) <= 0.0),
+                 np.asarray(colour, np.float64))
+
+
+def residual_image(residual: NDArray[np.float32], bad: Mask) -> Image:
+    """What a fit leaves: |residual| ×4 in grey, the pixels beyond the tolerance in red."""
+    mag = np.clip(np.abs(residual).max(axis=2) * 4.0, 0, 255).astype(np.uint8)
+    out: Image = np.repeat(mag[..., None], 3, axis=2)
+    out[bad] = FAIL_RGB
+    return out
+
+
 def region(mask: Mask) -> dict[str, Any]:
     """Where a set of pixels is: count, bounding box and centroid ([column, row])."""
     rows, cols = np.nonzero(mask)

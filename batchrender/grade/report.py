@@ -213,6 +213,17 @@ def student_page(data: dict[str, Any]) -> str:
                      f'{it["points"]:g} points</h3><div class="muted">{_e(it["title"])}'
                      + (f" — {_e(it['reason'])}" if it["reason"] else "") + "</div>")
         parts += [_finding(f) for f in it["findings"]]
+        fitted = it["measures"].get("fitted")
+        if fitted:
+            parts.append(f'<div class="muted">fitted model: {_e(fitted["model"])}</div>')
+        if it.get("bindings"):
+            rows = "".join(
+                f"<tr><td><code>{_e(b['input'])}</code></td><td>{_e(b['type'])}</td>"
+                f"<td>{_e(b['fed_by'] or '— left at 0')}</td><td>{_e(b.get('note') or '')}</td>"
+                "</tr>" for b in it["bindings"])
+            parts.append("<details><summary>what the grader fed each input</summary><table>"
+                         "<thead><tr><th>input</th><th>type</th><th>fed by</th><th></th></tr>"
+                         f"</thead><tbody>{rows}</tbody></table></details>")
         imgs = {k: v for k, v in it["images"].items() if k != "side_by_side"}
         if imgs:
             parts.append("<div>" + "".join(

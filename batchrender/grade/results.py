@@ -30,11 +30,14 @@ CODES: dict[str, str] = {
     "memory_limit": "the worker ran out of its address-space limit",
     "worker_crashed": "the worker process died (signal or exit code)",
     "internal_error": "a grader bug: reported, the other items go on",
+    "no_role": "a shader's role cannot be told from its file's (or material's) name",
     # one rubric item
     "no_shader": "the scene has no material with the student's own shader for this role",
     "missing_input": "a shader does not read an input the item requires",
     "geometry": "the bodies' silhouettes differ from the reference's (transforms)",
     "mismatch": "the shading differs from the reference beyond the tolerance",
+    "deviation": "a coefficient written into the shader is not what the rubric asks for",
+    "unfed_input": "an active input of the shader that no input of the grader feeds (left at 0)",
     "leak": "specular light on the unlit side",
     "too_few_objects": "fewer bodies in the scene than the item asks for",
     "missing_role": "no body uses a shader of this role (or only a built-in one)",
@@ -89,13 +92,18 @@ class ItemResult:
     measures: dict[str, Any] = field(default_factory=dict)  #: the numbers behind the verdict
     images: dict[str, Image] = field(default_factory=dict)  #: label → pixels
     reason: str | None = None  #: why an item was not run
+    #: the graded program's binding table (batchrender.gl.binding.binding_rows), if any
+    bindings: list[dict[str, Any]] | None = None
 
     def as_dict(self, image_files: dict[str, str]) -> dict[str, Any]:
-        return {"id": self.id, "title": self.title, "status": self.status,
-                "score": rounded(self.score), "points": rounded(self.points),
-                "reason": self.reason, "measures": rounded(self.measures),
-                "images": dict(image_files),
-                "findings": [f.as_dict() for f in self.findings]}
+        out = {"id": self.id, "title": self.title, "status": self.status,
+               "score": rounded(self.score), "points": rounded(self.points),
+               "reason": self.reason, "measures": rounded(self.measures),
+               "images": dict(image_files),
+               "findings": [f.as_dict() for f in self.findings]}
+        if self.bindings is not None:
+            out["bindings"] = self.bindings
+        return out
 
 
 @dataclass

@@ -84,9 +84,23 @@ class ItemBase(Model):
     requires: tuple[Input, ...] = ()
 
 
+class Fitted(Model):
+    """Which coefficients a shader that writes them in must have (its image is fitted:
+    docs/grading.md). ``ambient``: "grey" (the course template's ``vec3(0.1)``), "colour"
+    (the strength times the object's colour) or "either"; ``shininess``: the range h must
+    fall in, or None (the student's choice); ``highlight``: "white" (the same in every
+    channel, within 0.02) or "either". The defaults leave every coefficient to the student."""
+
+    ambient: Literal["grey", "colour", "either"] = "either"
+    shininess: tuple[float, float] | None = None
+    highlight: Literal["white", "either"] = "either"
+
+
 class MatchItem(ItemBase):
     """The student's ``role`` shader on ``probe`` with ``material`` vs the built-in
-    ``reference`` shader on the same scene: the images must agree within ``tolerance``."""
+    ``reference`` shader on the same scene: the images must agree within ``tolerance``.
+    A shader with its coefficients written in is fitted instead; ``fitted`` says which of
+    its coefficients are the student's choice."""
 
     check: Literal["match"]
     probe: Name
@@ -95,6 +109,7 @@ class MatchItem(ItemBase):
     material: MaterialVariant = Field(default_factory=MaterialVariant)
     size: SizeText = "320x240"
     tolerance: Tolerance = Field(default_factory=Tolerance)
+    fitted: Fitted = Field(default_factory=Fitted)
 
 
 class LeakItem(ItemBase):

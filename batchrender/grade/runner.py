@@ -36,7 +36,8 @@ Progress = Callable[[str], None]
 
 def discover(root: Path) -> list[tuple[str, Path]]:
     """``(output name, folder)`` for each submission folder (each directory in ``root``
-    not starting with '.'), sorted by folder name; names made filesystem-safe and unique."""
+    not starting with '.': see :func:`skipped`), sorted by folder name; names made
+    filesystem-safe and unique."""
     folders = sorted((p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")),
                      key=lambda p: p.name)
     out: list[tuple[str, Path]] = []
@@ -49,6 +50,13 @@ def discover(root: Path) -> list[tuple[str, Path]]:
         seen.add(name)
         out.append((name, p))
     return out
+
+
+def skipped(root: Path) -> list[str]:
+    """The folders in ``root`` that :func:`discover` does not grade (their names start with
+    '.': ``.git``, an editor's or a hidden student's folder), sorted, so that the command
+    can say so."""
+    return sorted(p.name for p in root.iterdir() if p.is_dir() and p.name.startswith("."))
 
 
 @dataclass

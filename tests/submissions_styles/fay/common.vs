@@ -1,0 +1,24 @@
+#version 330 core
+layout (location = 0) in vec3 aPos;
+layout (location = 1) in vec3 aNormal;
+
+layout (std140) uniform Matrices
+{
+    mat4 projection;
+    mat4 view;
+};
+uniform mat4 model;
+
+out VS_OUT {
+    vec3 FragPos;
+    vec3 Normal;
+    vec3 CameraPos;
+} vs_out;
+
+void main()
+{
+    vs_out.FragPos = vec3(model * vec4(aPos, 1.0));
+    vs_out.Normal = transpose(inverse(mat3(model))) * aNormal;
+    vs_out.CameraPos = vec3(inverse(view)[3]);  // the eye, from the view matrix
+    gl_Position = projection * view * model * vec4(aPos, 1.0);
+}

@@ -1,0 +1,9 @@
+#version 330 core
+out vec4 FragColor;
+
+uniform vec3 objectColor;
+
+void main()
+{
+    FragColor = vec4(objectColor, 1.0);
+}
