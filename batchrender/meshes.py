@@ -8,9 +8,14 @@ attribute 0 = position, 1 = normal, drawn as GL_TRIANGLES).
 
 from __future__ import annotations
 
+import bz2
+import gzip
+import io
+import lzma
 import math
 import re
 import threading
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from .sandbox import read_limited
 from .scene import BuiltinMesh, FileMesh
 
 MAX_TRIANGLES = 4_000_000
@@ -124,7 +130,7 @@ def builtin(spec: BuiltinMesh) -> MeshData:
 
 
 # ---- the course's C headers -------------------------------------------------------------------
-_COMMENT = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
+_COMMENT_START = re.compile(r"//|/\*")
 _ARRAY = re.compile(
     r"(?:\bstatic\s+)?(?:\bconst\s+)?\bfloat\s+([A-Za-z_]\w*)\s*\[\s*([0-9]*)\s*\]\s*=\s*\{([^{}]*)\}\s*;",
 )
@@ -142,7 +148,7 @@ def parse_c_header(text: str, name: str = "<header>") -> tuple[NDArray[np.float3
     header's comment, if present, decides.
     """
     draw = _DRAW.search(text)
-    code = _COMMENT.sub(" ", text)
+    code = strip_comments(text)
     arrays = list(_ARRAY.finditer(code))
     if not arrays:
         raise MeshError(f"{name}: no 'float name[N] = {{ ... }};' array found")
@@ -163,15 +169,47 @@ def parse_c_header(text: str, name: str = "<header>") -> tuple[NDArray[np.float3
         raise MeshError(f"{name}: non-finite value in {m.group(1)} (or beyond float32)")
     notes = [f"array {m.group(1)!r}"] + ([f"{len(arrays)} arrays: used the first"]
                                           if len(arrays) > 1 else [])
-    stride = _header_stride(values, int(draw.group(1)) if draw else None, name)
+    count = int(draw.group(1)) if draw else None
+    stride = _header_stride(values, count, name)
     v = values.reshape(-1, stride)[:, :6]
+    if count is not None and 0 < count < len(v) and count % 3 == 0:
+        notes.append(f"drew the first {count} of its {len(v)} vertices, as the header's "
+                     f"glDrawArrays(GL_TRIANGLES, 0, {count}) does")
+        v = v[:count]
     return v.astype(np.float32), notes
+
+
+def strip_comments(text: str) -> str:
+    """``text`` with each ``// ...`` and ``/* ... */`` comment replaced by a space, in one
+    pass (linear in the length; an unclosed ``/*`` runs to the end of the text)."""
+    out: list[str] = []
+    pos = 0
+    while True:
+        m = _COMMENT_START.search(text, pos)
+        if m is None:
+            out.append(text[pos:])
+            break
+        out.append(text[pos:m.start()])
+        out.append(" ")
+        if m.group() == "//":
+            end = text.find("\n", m.end())
+            pos = len(text) if end < 0 else end  # the newline itself stays
+        else:
+            end = text.find("*/", m.end())
+            pos = len(text) if end < 0 else end + 2
+        if pos >= len(text):
+            break
+    return "".join(out)
 
 
 def _header_stride(values: NDArray[np.float64], draw_count: int | None, name: str) -> int:
     n = len(values)
     if draw_count and n % draw_count == 0 and n // draw_count in (6, 8):
         return n // draw_count
+    if draw_count and draw_count % 3 == 0:  # the course draws fewer than the array holds
+        longer = [s for s in (6, 8) if n % s == 0 and n // s > draw_count]
+        if len(longer) == 1:
+            return longer[0]
     fits = [s for s in (6, 8) if n % s == 0 and (n // s) % 3 == 0 and n > 0]
     if not fits:
         raise MeshError(f"{name}: {n} floats is not whole triangles of 6 (position, normal) "
@@ -187,7 +225,8 @@ def _header_stride(values: NDArray[np.float64], draw_count: int | None, name: st
 
 
 # ---- trimesh formats --------------------------------------------------------------------------
-def load_trimesh(path: Path) -> NDArray[np.float32]:
+def load_trimesh(path: Path, data: bytes | None = None,
+                 file_type: str | None = None) -> NDArray[np.float32]:
     """OBJ, STL, PLY, OFF, GLB/glTF through trimesh, expanded to non-indexed triangles.
 
     Normals are computed here, area-weighted over the vertices a file shares (smooth where
@@ -197,15 +236,23 @@ def load_trimesh(path: Path) -> NDArray[np.float32]:
     import trimesh  # heavy import: only when a file mesh needs it
 
     try:
-        m = trimesh.load(str(path), force="mesh", process=False)
+        if data is None:
+            m = trimesh.load(str(path), force="mesh", process=False)
+        else:  # decompressed here, within the limit
+            m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False)
     except Exception as e:  # trimesh raises many kinds; all mean "unusable file"
-        raise MeshError(f"trimesh cannot read it: {e}") from None
+        why = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
+        raise MeshError(f"trimesh cannot read it: {why[:300] or type(e).__name__}") from None
     if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
         raise MeshError("no triangles in the file")
     if len(m.faces) > MAX_TRIANGLES:
         raise MeshError(f"{len(m.faces)} triangles; at most {MAX_TRIANGLES}")
     faces = np.asarray(m.faces, dtype=np.int64)
     verts = np.asarray(m.vertices, dtype=np.float64)
+    if faces.min() < 0 or faces.max() >= len(verts):
+        bad = int(faces.max() if faces.max() >= len(verts) else faces.min())
+        raise MeshError(f"face index {bad} is out of range: expected 0 to {len(verts) - 1} "
+                        f"(the file has {len(verts)} vertices)")
     nrm = smooth_normals(verts, faces)
     return np.concatenate([verts[faces].reshape(-1, 3), nrm[faces].reshape(-1, 3)],
                           axis=1).astype(np.float32)
@@ -242,13 +289,60 @@ def repair_normals(v: NDArray[np.float32]) -> tuple[NDArray[np.float32], list[st
     return out, [f"{int(bad.sum())} zero-length normals replaced by face normals"]
 
 
+_COMPRESSED: dict[str, Callable[[io.BytesIO], io.BufferedIOBase]] = {
+    ".gz": lambda f: gzip.GzipFile(fileobj=f), ".bz2": bz2.BZ2File, ".xz": lzma.LZMAFile}
+_ARCHIVES = (".zip", ".tar", ".tgz", ".tbz2", ".txz", ".tar.gz", ".tar.bz2", ".tar.xz")
+
+
+def decompress_limited(path: Path, limit: int) -> bytes:
+    """A ``.gz``, ``.bz2`` or ``.xz`` file decompressed, counting while decompressing:
+    refused (MeshError) as soon as it expands past ``limit``, never decompressed whole."""
+    opener = _COMPRESSED[path.suffix.lower()]
+    raw = read_limited(path, limit)
+    chunks: list[bytes] = []
+    got = 0
+    try:
+        with opener(io.BytesIO(raw)) as f:
+            while chunk := f.read(min(1 << 20, limit + 1 - got)):
+                chunks.append(chunk)
+                got += len(chunk)
+                if got > limit:
+                    raise MeshError(f"decompresses to more than {limit} bytes; at most {limit}")
+    except (OSError, EOFError, lzma.LZMAError, zlib.error) as e:
+        raise MeshError(f"cannot decompress it: {e}") from None
+    return b"".join(chunks)
+
+
 def load_file(path: Path, spec: FileMesh) -> MeshData:
-    size = path.stat().st_size
-    if size > MAX_MESH_BYTES:
-        raise MeshError(f"file is {size} bytes; at most {MAX_MESH_BYTES}")
+    """A mesh file; every MeshError names the file (``name: what was expected``)."""
+    try:
+        return _load_file(path, spec)
+    except MeshError as e:
+        if str(e).startswith(f"{path.name}: "):
+            raise
+        raise MeshError(f"{path.name}: {e}") from None
+    except ValueError as e:  # read_limited: not a regular file, too big
+        raise MeshError(f"{path.name}: {e}") from None
+
+
+def _load_file(path: Path, spec: FileMesh) -> MeshData:
+    lower = path.name.lower()
+    if lower.endswith(_ARCHIVES):
+        raise MeshError("an archive: give the mesh file itself (or compressed alone as "
+                        ".obj.gz, .obj.bz2, .obj.xz)")
     if path.suffix.lower() == ".h":
-        v, notes = parse_c_header(path.read_text(encoding="utf-8", errors="replace"), path.name)
+        text = read_limited(path, MAX_MESH_BYTES).decode("utf-8", errors="replace")
+        v, notes = parse_c_header(text, path.name)
+    elif path.suffix.lower() in _COMPRESSED:
+        data = decompress_limited(path, MAX_MESH_BYTES)
+        inner = Path(path.stem).suffix.lower().lstrip(".")
+        if not inner:
+            raise MeshError(f"name the format inside, e.g. mesh.obj{path.suffix}")
+        v, notes = load_trimesh(path, data, inner), []
     else:
+        size = path.stat().st_size
+        if size > MAX_MESH_BYTES:
+            raise MeshError(f"file is {size} bytes; at most {MAX_MESH_BYTES}")
         v, notes = load_trimesh(path), []
     if len(v) == 0 or len(v) % 3:
         raise MeshError(f"{len(v)} vertices is not whole triangles")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path, PurePosixPath
 
 
@@ -27,9 +29,46 @@ def resolve_inside(base: Path, rel: str) -> Path:
     """``base / rel`` with every symlink resolved; refused unless it stays inside ``base``."""
     p = check_relative(rel)
     root = base.resolve()
-    full = (root / p).resolve()
+    try:
+        full = (root / p).resolve()
+    except (RuntimeError, OSError) as e:  # RuntimeError: a symlink loop (before Python 3.13)
+        raise UnsafePath("a symlink loop" if isinstance(e, RuntimeError) or
+                         "loop" in str(e).lower() else f"cannot resolve: {e}") from None
     if not full.is_relative_to(root):
         raise UnsafePath("leads outside the scene's folder (through a link)")
-    if not full.is_file():
-        raise UnsafePath("no such file" if not full.exists() else "not a regular file")
+    try:
+        regular, exists = full.is_file(), full.exists()
+    except OSError as e:  # a name too long for the filesystem, and the like
+        raise UnsafePath(f"cannot be opened: {e.strerror or e}") from None
+    if not regular:
+        raise UnsafePath("no such file" if not exists else "not a regular file")
     return full
+
+
+def read_limited(path: Path, limit: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them: a FIFO, a device or
+    a folder is refused before reading (opened without blocking, checked with ``fstat``), and
+    a file that grows past ``limit`` while being read is refused after reading ``limit + 1``
+    bytes. ``ValueError`` says what was expected; ``OSError`` is the system's."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    fd = os.open(path, flags)
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise ValueError("not a regular file (a FIFO, device or folder cannot be a scene "
+                             "or mesh)")
+        if st.st_size > limit:
+            raise ValueError(f"file is {st.st_size} bytes; at most {limit}")
+        chunks: list[bytes] = []
+        got = 0
+        while got <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - got))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            got += len(chunk)
+        if got > limit:
+            raise ValueError(f"file is more than {limit} bytes; at most {limit}")
+        return b"".join(chunks)
+    finally:
+        os.close(fd)

@@ -29,7 +29,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from .errors import Issue, SceneError, json_path
-from .sandbox import UnsafePath, check_relative
+from .sandbox import UnsafePath, check_relative, read_limited
 from .sizes import SIZE_PATTERN, parse_size
 from .validation import MISSING, Model, dedupe, explained, jsonable, strict_json, unknown_key
 
@@ -40,6 +40,7 @@ MAX_NODES = 10_000
 MAX_DEPTH = 32
 MAX_SIZES = 32
 MAX_SHININESS = 1e6
+MIN_FOV_Y = 1e-3  #: degrees; cot(fov_y / 2) ≈ 1.1e5, finite in float32 at any frame aspect
 MAX_FILE_BYTES = 64 * 1024 * 1024  #: a scene file; mesh files have their own limit
 SHADER_NAMES = ("constant", "lambert", "phong", "blinn")
 
@@ -62,7 +63,8 @@ class Camera(Model):
     eye: Vec3
     target: Vec3
     up: Vec3 = (0.0, 1.0, 0.0)
-    fov_y: float = Field(60.0, gt=0.0, lt=180.0, allow_inf_nan=False)
+    #: at least MIN_FOV_Y: a narrower view scales by cot(fov_y / 2) beyond what float32 holds
+    fov_y: float = Field(60.0, ge=MIN_FOV_Y, lt=180.0, allow_inf_nan=False)
     near: float = Field(0.1, gt=0.0, le=MAX_COORD, allow_inf_nan=False)
     far: float = Field(100.0, gt=0.0, le=MAX_COORD, allow_inf_nan=False)
 
@@ -586,10 +588,9 @@ def parse_scene(text: str | bytes, file: str = "<scene>") -> Scene:
 def load_scene(path: Path) -> Scene:
     """Read and validate a scene file; every failure is a :class:`SceneError` naming it."""
     try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise SceneError(str(path), f"file is {size} bytes; at most {MAX_FILE_BYTES}")
-        text = path.read_bytes()
+        text = read_limited(path, MAX_FILE_BYTES)
+    except ValueError as e:
+        raise SceneError(str(path), str(e)) from None
     except OSError as e:
         raise SceneError(str(path), f"cannot read: {e.strerror or e}") from None
     return parse_scene(text, str(path))

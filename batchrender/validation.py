@@ -2,7 +2,8 @@
 worded as ``json.path: what was expected``.
 
 :func:`strict_json` refuses what Python's json module would accept and a scene must not
-hold: duplicate keys, ``NaN``, ``Infinity`` and numbers that overflow a double — each named
+hold: duplicate keys, ``NaN``, ``Infinity``, numbers that overflow a double and huge
+integers — each named
 by its JSON path. :class:`Model` is the base of every validated document (unknown keys
 refused with a suggestion, models frozen); :func:`unknown_key` and :func:`explained` word
 its ``extra_forbidden`` errors.
@@ -97,8 +98,28 @@ def _finite_float(text: str) -> float | _NonFinite:
     return v
 
 
+#: digits an integer literal may have before it is refused unparsed (a double's range is
+#: 309 digits; Python refuses to convert beyond 4300, with a message that names no path)
+MAX_INT_DIGITS = 400
+
+
+def _bounded_int(text: str) -> int | _NonFinite:
+    digits = len(text.lstrip("-"))
+    if digits > MAX_INT_DIGITS:
+        return _NonFinite(f"an integer of {digits} digits is out of range (not a finite double)")
+    return int(text)  # beyond a double's range, the model's own bounds say what was expected
+
+
+class _Duplicates(dict):  # type: ignore[type-arg]
+    """A JSON object that had a key twice: the keys, for :func:`_non_finite` to name with
+    the object's JSON path (the last value wins, as in Python's json module)."""
+
+    duplicates: tuple[str, ...] = ()
+
+
 def _non_finite(data: Any) -> list[Issue]:
-    """Every :class:`_NonFinite` in parsed JSON, with its JSON path (iterative: any depth)."""
+    """Every :class:`_NonFinite` and duplicate key in parsed JSON, with its JSON path
+    (iterative: any depth)."""
     found: list[Issue] = []
     stack: list[tuple[tuple[int | str, ...], Any]] = [((), data)]
     while stack:
@@ -106,6 +127,10 @@ def _non_finite(data: Any) -> list[Issue]:
         if isinstance(v, _NonFinite):
             found.append(Issue(json_path(loc), v.message))
         elif isinstance(v, dict):
+            for k in getattr(v, "duplicates", ()):
+                where = "" if loc else " in the top-level object"
+                found.append(Issue(json_path(loc), f"duplicate key {k!r}{where} (each key "
+                                   "may appear once in an object)"))
             stack.extend(((*loc, k), x) for k, x in reversed(v.items()))
         elif isinstance(v, list):
             stack.extend(((*loc, i), x) for i, x in reversed(list(enumerate(v))))
@@ -113,20 +138,24 @@ def _non_finite(data: Any) -> list[Issue]:
 
 
 def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in pairs:
-        if k in out:
-            raise ValueError(f"duplicate key {k!r}")
-        out[k] = v
-    return out
+    out: dict[str, Any] = dict(pairs)
+    if len(out) == len(pairs):
+        return out
+    counts: dict[str, int] = {}
+    for k, _ in pairs:
+        counts[k] = counts.get(k, 0) + 1
+    dup = _Duplicates(out)
+    dup.duplicates = tuple(k for k, n in counts.items() if n > 1)
+    return dup
 
 
 def strict_json(text: str | bytes) -> tuple[Any, list[Issue]]:
-    """JSON as scenes and rubrics are read: a duplicate key raises ``ValueError`` (bad syntax
-    ``json.JSONDecodeError``); each ``NaN``, ``Infinity`` or overflowing number comes back as
-    an :class:`Issue` with its JSON path, which Python's json module would accept."""
+    """JSON as scenes and rubrics are read (bad syntax raises ``json.JSONDecodeError``):
+    each duplicate key, ``NaN``, ``Infinity``, overflowing number or integer of more than
+    :data:`MAX_INT_DIGITS` digits comes back as an :class:`Issue` with its JSON path, which
+    Python's json module would accept (or refuse without a path)."""
     data = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
-                      object_pairs_hook=_no_duplicates)
+                      parse_int=_bounded_int, object_pairs_hook=_no_duplicates)
     return data, _non_finite(data)
 
 

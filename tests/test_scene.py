@@ -248,7 +248,7 @@ CASES: list[tuple[str, Mutate, str]] = [
     ("far-below-near", _camera(near=1, far=0.5),
      "camera: far (0.5) must be greater than near (1.0)"),
     ("near-zero", _camera(near=0), "camera.near: must be > 0.0, got 0"),
-    ("fov-0", _camera(fov_y=0), "camera.fov_y: must be > 0.0, got 0"),
+    ("fov-0", _camera(fov_y=0), "camera.fov_y: must be ≥ 0.001, got 0"),
     ("fov-180", _camera(fov_y=180), "camera.fov_y: must be < 180.0, got 180"),
     ("fov-string", _camera(fov_y="wide"), 'camera.fov_y: expected a number, got "wide"'),
     ("up-zero", _camera(up=[0, 0, 0]), "camera: up must be a non-zero vector"),
@@ -355,7 +355,7 @@ def test_every_problem_is_listed() -> None:
     with pytest.raises(SceneError) as e:
         validate_scene(d, "x.json")
     assert [str(i) for i in e.value.issues] == [
-        "camera.fov_y: must be > 0.0, got 0",
+        "camera.fov_y: must be ≥ 0.001, got 0",
         "objects[0].transform[0].scale: must be non-zero (a zero scale is singular)",
     ]
     assert str(e.value).splitlines() == [f"x.json: {i}" for i in e.value.issues]
@@ -371,7 +371,7 @@ def test_an_unknown_key_does_not_hide_the_other_problems() -> None:
     with pytest.raises(SceneError) as e:
         validate_scene(d, "x.json")
     assert [str(i) for i in e.value.issues] == [
-        "camera.fov_y: must be > 0.0, got 0",
+        "camera.fov_y: must be ≥ 0.001, got 0",
         f"materials.{mat}.shader: expected 'constant', 'lambert', 'phong' or 'blinn', "
         'got "phongg"',
         f"materials.{mat}: unknown key 'shinyness' (did you mean 'shininess'?); expected "
@@ -423,9 +423,9 @@ TEXT_CASES = [
     ("minus-1e400", '{"version": -1e400}',
      "version: number -1e400 is out of range (not a finite double)"),
     ("duplicate-key", '{"version": 1, "camera": {}, "version": 1}',
-     "invalid JSON: duplicate key 'version'"),
+     "duplicate key 'version' in the top-level object (each key may appear once in an object)"),
     ("duplicate-nested-key", '{"camera": {"eye": [0, 0, 1], "eye": [0, 0, 2]}}',
-     "invalid JSON: duplicate key 'eye'"),
+     "camera: duplicate key 'eye' (each key may appear once in an object)"),
     ("missing-value", '{\n  "version": 1,\n  "camera": }',
      "line 3, column 13: invalid JSON: Expecting value"),
     ("unquoted-key", '{\n version: 1}',

@@ -1,0 +1,292 @@
+"""Hostile and odd scene and mesh input (issue 13): each refused with one message naming the
+file and the JSON path (or the mesh file) and what was expected, in bounded time and memory,
+while the good scene beside it still renders and the batch exits 1."""
+
+from __future__ import annotations
+
+import bz2
+import gzip
+import json
+import os
+import re
+import threading
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import minimal_scene
+
+from batchrender import cli, meshes
+from batchrender.errors import SceneError
+from batchrender.meshes import MeshError, MeshLibrary, load_file, parse_c_header, strip_comments
+from batchrender.resolve import resolve
+from batchrender.sandbox import read_limited
+from batchrender.scene import FileMesh, load_scene, parse_scene
+
+
+def write(path: Path, data: Any) -> Path:
+    path.write_text(json.dumps(data) if not isinstance(data, str) else data)
+    return path
+
+
+def mesh_scene(file: str) -> dict[str, Any]:
+    return minimal_scene(meshes={"thing": {"file": file}},
+                         objects=[{"name": "thing", "mesh": "thing", "material": "m"}])
+
+
+def run_beside_good(tmp_path: Path, bad: Path | str, timeout: float = 60.0) -> dict[str, Any]:
+    """``batchrender --out OUT bad good`` in a thread (a hang fails the test rather than the
+    suite); exit 1, the good scene rendered; the bad scene's report entry."""
+    good = write(tmp_path / "good.json", minimal_scene())
+    out = tmp_path / "out"
+    result: list[int] = []
+    t = threading.Thread(target=lambda: result.append(
+        cli.main(["-q", "--out", str(out), str(bad), str(good)])), daemon=True)
+    t.start()
+    t.join(timeout)
+    assert not t.is_alive(), f"the batch did not finish in {timeout} s"
+    assert result == [1]
+    assert (out / "good" / "64x48.png").is_file()
+    report = json.loads((out / "report.json").read_text())
+    by = {s["scene"]: s for s in report["scenes"]}
+    assert by["good"]["status"] == "ok"
+    entry: dict[str, Any] = by[Path(str(bad)).stem]
+    assert entry["status"] == "failed"
+    assert "Traceback" not in entry["error"]
+    return entry
+
+
+# ---- 1. FIFOs, devices, the size limit while reading -----------------------------------------
+def test_a_fifo_is_refused_before_reading(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    with pytest.raises(SceneError, match=r"pipe\.json: not a regular file"):
+        load_scene(fifo)
+
+
+def test_a_device_is_refused_before_reading() -> None:
+    with pytest.raises(SceneError, match=r"/dev/zero: not a regular file"):
+        load_scene(Path("/dev/zero"))
+
+
+def test_reading_stops_past_the_limit_even_when_the_size_lies() -> None:
+    # /proc files are regular and report size 0: the limit must hold while reading
+    with pytest.raises(ValueError, match="more than 10 bytes"):
+        read_limited(Path("/proc/self/maps"), 10)
+    assert len(read_limited(Path("/proc/self/maps"), 10_000_000)) > 10
+
+
+@pytest.mark.gl
+def test_a_fifo_beside_a_good_scene(tmp_path: Path, gpu: Any) -> None:
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    entry = run_beside_good(tmp_path, fifo, timeout=30)
+    assert "pipe.json: not a regular file" in entry["error"]
+
+
+# ---- 2. duplicate keys and huge integers -----------------------------------------------------
+def test_a_duplicate_key_names_its_object() -> None:
+    text = '{"version": 1, "camera": {"eye": [0,0,5], "target": [0,0,0], "fov_y": 40, ' \
+           '"fov_y": 50}, "objects": []}'
+    with pytest.raises(SceneError) as e:
+        parse_scene(text, "x.json")
+    assert str(e.value).startswith("x.json: camera: duplicate key 'fov_y'")
+
+
+def test_a_5000_digit_integer_is_one_message_with_its_path() -> None:
+    d = minimal_scene()
+    text = json.dumps(d).replace('"fov_y": 60', '"fov_y": ' + "9" * 5000)
+    with pytest.raises(SceneError) as e:
+        parse_scene(text, "x.json")
+    assert str(e.value) == ("x.json: camera.fov_y: an integer of 5000 digits is out of range "
+                            "(not a finite double)")
+
+
+@pytest.mark.gl
+def test_a_duplicate_key_beside_a_good_scene(tmp_path: Path, gpu: Any) -> None:
+    text = json.dumps(minimal_scene()).replace('"fov_y": 60', '"fov_y": 60, "fov_y": 50')
+    entry = run_beside_good(tmp_path, write(tmp_path / "dup.json", text))
+    assert "dup.json: camera: duplicate key 'fov_y'" in entry["error"]
+
+
+# ---- 3. a field of view too narrow for float32 -----------------------------------------------
+def test_a_tiny_fov_is_refused_at_validation() -> None:
+    d = minimal_scene()
+    d["camera"]["fov_y"] = 1e-300
+    with pytest.raises(SceneError) as e:
+        parse_scene(json.dumps(d), "x.json")
+    assert str(e.value) == "x.json: camera.fov_y: must be ≥ 0.001, got 1e-300"
+
+
+@pytest.mark.gl
+def test_a_tiny_fov_beside_a_good_scene(tmp_path: Path, gpu: Any) -> None:
+    d = minimal_scene()
+    d["camera"]["fov_y"] = 1e-300
+    entry = run_beside_good(tmp_path, write(tmp_path / "narrow.json", d))
+    assert "camera.fov_y: must be ≥ 0.001" in entry["error"]
+
+
+@pytest.mark.gl
+def test_the_narrowest_fov_renders(tmp_path: Path, gpu: Any) -> None:
+    d = minimal_scene(render={"sizes": ["64x48", "16x256"]})
+    d["camera"]["fov_y"] = 0.001
+    scene = write(tmp_path / "narrowest.json", d)
+    assert cli.main(["-q", "--out", str(tmp_path / "out"), str(scene)]) == 0
+
+
+# ---- 4. meshes -------------------------------------------------------------------------------
+def test_a_mesh_symlink_loop(tmp_path: Path) -> None:
+    (tmp_path / "a.obj").symlink_to("b.obj")
+    (tmp_path / "b.obj").symlink_to("a.obj")
+    scene = write(tmp_path / "loop.json", mesh_scene("a.obj"))
+    with pytest.raises(SceneError) as e:
+        resolve(load_scene(scene), scene, MeshLibrary())
+    assert str(e.value).startswith(f"{scene}: meshes.thing.file: 'a.obj': ")
+
+
+PLY = """ply
+format ascii 1.0
+element vertex 3
+property float x
+property float y
+property float z
+element face 1
+property list uchar int vertex_indices
+end_header
+0 0 0
+1 0 0
+0 1 0
+3 0 1 {last}
+"""
+
+
+def test_a_ply_face_index_out_of_range(tmp_path: Path) -> None:
+    (tmp_path / "bad.ply").write_text(PLY.format(last=2147483647))
+    scene = write(tmp_path / "ply.json", mesh_scene("bad.ply"))
+    with pytest.raises(SceneError) as e:
+        resolve(load_scene(scene), scene, MeshLibrary())
+    assert str(e.value) == (f"{scene}: meshes.thing: bad.ply: face index 2147483647 is out of "
+                            "range: expected 0 to 2 (the file has 3 vertices)")
+    (tmp_path / "good.ply").write_text(PLY.format(last=2))
+    assert load_file(tmp_path / "good.ply", FileMesh(file="good.ply")).triangles == 1
+
+
+@pytest.mark.gl
+def test_a_symlink_loop_and_a_bad_ply_beside_a_good_scene(tmp_path: Path, gpu: Any) -> None:
+    (tmp_path / "a.obj").symlink_to("b.obj")
+    (tmp_path / "b.obj").symlink_to("a.obj")
+    entry = run_beside_good(tmp_path, write(tmp_path / "loop.json", mesh_scene("a.obj")))
+    assert "loop.json: meshes.thing.file: 'a.obj'" in entry["error"]
+    (tmp_path / "bad.ply").write_text(PLY.format(last=2147483647))
+    entry = run_beside_good(tmp_path, write(tmp_path / "ply.json", mesh_scene("bad.ply")))
+    assert "ply.json: meshes.thing: bad.ply: face index 2147483647" in entry["error"]
+
+
+@pytest.mark.gl
+def test_a_junk_archive_is_one_message_naming_it(tmp_path: Path, gpu: Any) -> None:
+    (tmp_path / "junk.tar.gz").write_bytes(os.urandom(3000))
+    entry = run_beside_good(tmp_path, write(tmp_path / "junk.json", mesh_scene("junk.tar.gz")))
+    assert len(entry["error"].splitlines()) == 1, entry["error"]
+    assert "junk.json: meshes.thing: junk.tar.gz: " in entry["error"]
+
+
+def test_trimesh_errors_are_one_line(tmp_path: Path) -> None:
+    (tmp_path / "junk.glb").write_bytes(os.urandom(3000))
+    with pytest.raises(MeshError) as e:
+        load_file(tmp_path / "junk.glb", FileMesh(file="junk.glb"))
+    assert "\n" not in str(e.value) and str(e.value).startswith("junk.glb: ")
+
+
+OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+
+
+@pytest.mark.parametrize("suffix, compress", [(".gz", gzip.compress), (".bz2", bz2.compress)])
+def test_a_compressed_mesh_is_counted_while_decompressing(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, suffix: str, compress: Any) -> None:
+    small = tmp_path / f"tri.obj{suffix}"
+    small.write_bytes(compress(OBJ.encode()))
+    assert load_file(small, FileMesh(file=small.name)).triangles == 1
+    monkeypatch.setattr(meshes, "MAX_MESH_BYTES", 1 << 20)
+    bomb = tmp_path / f"bomb.obj{suffix}"
+    bomb.write_bytes(compress(OBJ.encode() + b"v 0 0 0\n" * (8 << 20)))  # 64 MiB inside
+    assert bomb.stat().st_size < (1 << 20)
+    tracemalloc.start()
+    try:
+        with pytest.raises(MeshError, match=rf"bomb\.obj\{suffix}: decompresses to more than "
+                                            rf"{1 << 20} bytes"):
+            load_file(bomb, FileMesh(file=bomb.name))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 16 << 20  # never the 64 MiB it holds
+
+
+# ---- 5. an unclosed comment is linear --------------------------------------------------------
+HEADER = "// a triangle\nconst float tri[18] = {\n" + ",\n".join(
+    ["0,0,0, 0,0,1", "1,0,0, 0,0,1", "0,1,0, 0,0,1"]) + "\n};\n"
+
+
+def test_an_unclosed_comment_after_the_array_is_linear() -> None:
+    text = HEADER + "/* " * 200_000  # 600 KB of unclosed comments: the old regex took > 60 s
+    t0 = time.perf_counter()
+    v, _ = parse_c_header(text, "tri.h")
+    assert time.perf_counter() - t0 < 5.0
+    assert v.shape == (3, 6)
+
+
+def test_comments_are_stripped_as_before() -> None:
+    old = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
+    for text in [HEADER, "a /* b // c */ d // e /* f\n g", "x//\n/**/y/* * / */z", "",
+                 "/* */", "//", "a/*b*/c//d"]:
+        assert strip_comments(text) == old.sub(" ", text), text
+
+
+def test_the_course_headers_strip_as_before(shared_models: Path) -> None:
+    old = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
+    for p in sorted(shared_models.glob("*.h")):
+        text = p.read_text()
+        assert strip_comments(text) == old.sub(" ", text), p.name
+
+
+# ---- 6. a header's draw count ----------------------------------------------------------------
+def _header(vertices: int, comment: str) -> str:
+    values = ", ".join(f"{i % 3}.0f, {i % 2}.0f, 0.0f, 0.0f, 0.0f, 1.0f" for i in range(vertices))
+    return f"{comment}\nconst float bush[{6 * vertices}] = {{{values}}};\n"
+
+
+def test_a_header_draw_count_is_honoured(tmp_path: Path) -> None:
+    (tmp_path / "bush.h").write_text(_header(11, "// glDrawArrays(GL_TRIANGLES, 0, 9);"))
+    scene = write(tmp_path / "bush.json", mesh_scene("bush.h"))
+    r = resolve(load_scene(scene), scene, MeshLibrary())
+    assert r.items[0].mesh.triangles == 3
+    assert ("meshes.thing: drew the first 9 of its 11 vertices, as the header's "
+            "glDrawArrays(GL_TRIANGLES, 0, 9) does") in r.notes
+
+
+def test_without_a_draw_count_partial_triangles_are_refused(tmp_path: Path) -> None:
+    (tmp_path / "bush.h").write_text(_header(11, "// a bush"))
+    with pytest.raises(MeshError, match=r"bush\.h: 66 floats is not whole triangles"):
+        load_file(tmp_path / "bush.h", FileMesh(file="bush.h"))
+
+
+def test_the_course_bushes_h(shared_models: Path) -> None:
+    path = shared_models / "bushes.h"
+    if not path.is_file():
+        pytest.skip(f"no bushes.h in {shared_models}")
+    mesh = load_file(path, FileMesh(file="bushes.h"))
+    draw = re.search(r"glDrawArrays\s*\(\s*GL_TRIANGLES\s*,\s*0\s*,\s*([0-9]+)", path.read_text())
+    assert draw is not None
+    assert len(mesh.vertices) == int(draw.group(1))
+    assert any("drew the first" in n for n in mesh.notes)
+    assert np.all(np.isfinite(mesh.vertices))
+
+
+def test_a_path_component_too_long_for_the_filesystem_is_refused_with_its_path(
+        tmp_path: Path) -> None:
+    from batchrender.sandbox import UnsafePath, resolve_inside
+
+    with pytest.raises(UnsafePath, match="cannot be opened"):
+        resolve_inside(tmp_path, "x" * 300 + ".frag")
