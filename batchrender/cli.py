@@ -12,7 +12,9 @@ import argparse
 import gc
 import importlib
 import json
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -134,13 +136,46 @@ def _executor_error(args: argparse.Namespace) -> str | None:
     return None
 
 
+def _out_error(out: Path) -> str | None:
+    """What stops the run writing into ``--out``, if anything (before anything renders)."""
+    from .output import probe_writable
+
+    if out.exists() and not out.is_dir():
+        return f"--out {out}: expected a folder, found a file"
+    try:
+        probe_writable(out)
+    except OSError as e:
+        return f"--out {out}: expected a folder it can write into: {e.strerror or e}"
+    return None
+
+
+def _write_error(e: OSError) -> str:
+    """One line for a file the run could not write."""
+    where = e.filename2 or e.filename or "output"  # a rename: filename2 is its target
+    if isinstance(e, IsADirectoryError):
+        return f"{where}: expected a file, found a folder: {e.strerror}"
+    return f"{where}: cannot write: {e.strerror or e}"
+
+
+class Terminated(KeyboardInterrupt):
+    """A signal (SIGTERM) turned into the same clean stop as SIGINT."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum: int, _frame: object) -> None:
+    raise Terminated(signum)
+
+
 def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     """``as_program``: this process is the command (``main()`` with the process's own
     arguments), not a caller rendering in its own process (tests). Then the cyclic garbage
     collector stays off while the long-lived objects of the imports (pydantic's
     validators, numpy, the GL bindings) are made, and they are frozen out of every later
     collection — including the one at exit (docs/performance.md, cold start)."""
-    problem = _executor_error(args)
+    problem = _executor_error(args) or _out_error(args.out)
     if problem:
         print(f"batchrender: {problem}", file=sys.stderr)
         return EXIT_USAGE
@@ -170,7 +205,7 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
 
 
 def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
-    from .batch import run_batch
+    from .batch import BatchInterrupted, run_batch
     from .errors import ContextUnavailable
     from .executors import ExecutorUnavailable
     from .gl.resources import Gpu  # noqa: F401  (imported now, frozen below with the rest)
@@ -202,6 +237,8 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
         print(f"batchrender: no such scene file: {', '.join(missing)}{hint}", file=sys.stderr)
         return EXIT_USAGE
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
         result = run_batch(args.scenes, args.out, sizes=args.sizes,
                            png_level=DEFAULT_PNG_LEVEL if args.png_level is None
@@ -212,6 +249,23 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
     except (ContextUnavailable, ExecutorUnavailable) as e:
         print(f"batchrender: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except BatchInterrupted as e:
+        s = e.result.summary()
+        print(f"batchrender: interrupted by {signal.Signals(e.signum).name}: "
+              f"{s['frames_ok']}/{s['frames']} frames rendered, reported in "
+              f"{args.out / 'report.json'}", file=sys.stderr)
+        return 128 + e.signum
+    except KeyboardInterrupt as e:  # before any frame: nothing to report
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"batchrender: interrupted by {signal.Signals(signum).name} before rendering",
+              file=sys.stderr)
+        return 128 + signum
+    except OSError as e:
+        print(f"batchrender: {_write_error(e)}", file=sys.stderr)
+        return EXIT_USAGE
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     from .terminal import summary_lines
 
     s = result.summary()

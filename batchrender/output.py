@@ -14,9 +14,11 @@ Both are lossless; the tests decode every encoder's output with Pillow and compa
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import re
 import struct
 from pathlib import Path
 from typing import Any, Literal
@@ -56,6 +58,55 @@ def atomic_write(path: Path, data: bytes) -> None:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+#: the names :func:`atomic_write` gives its temp files (6 random bytes, in hex)
+_TEMP_NAME = re.compile(r"\..+\.[0-9a-f]{12}\.tmp")
+
+
+def is_temp_name(name: str) -> bool:
+    """Whether ``name`` is one :func:`atomic_write` gives its temp files."""
+    return _TEMP_NAME.fullmatch(name) is not None
+
+
+def remove_stale_temps(folder: Path) -> list[Path]:
+    """Remove the temp files an interrupted :func:`atomic_write` left in ``folder`` (regular
+    files named like its temp files only; nothing else, no subfolder, no link followed).
+    Returns what was removed; a folder that cannot be listed is left as it is."""
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for e in entries:
+        try:
+            if is_temp_name(e.name) and e.is_file(follow_symlinks=False):
+                path = Path(e.path)
+                path.unlink()
+                removed.append(path)
+        except OSError:
+            continue
+    return removed
+
+
+def probe_writable(folder: Path) -> None:
+    """Create ``folder`` (with its parents) and a temp file in it, then remove both (the
+    folders it made too): raises the OSError that writing into it would (a file in the way,
+    read-only, a full disk), and leaves nothing behind."""
+    made = [p for p in (folder, *folder.parents) if not p.exists() and not p.is_symlink()]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = folder / f".probe.{os.urandom(6).hex()}.tmp"
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        try:
+            os.write(fd, b"\0")
+        finally:
+            os.close(fd)
+            tmp.unlink(missing_ok=True)
+    finally:
+        for p in made:  # deepest first
+            with contextlib.suppress(OSError):
+                p.rmdir()
 
 
 def png_encoder() -> Encoder:
