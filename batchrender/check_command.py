@@ -11,7 +11,7 @@ from pathlib import Path
 from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from .outdir import gather
 from .publish import publish
-from .records import BatchResult
+from .records import BatchResult, SceneRecord, first_line
 from .resolution_check import check_scenes
 from .terminal import summary_lines
 
@@ -38,6 +38,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"batchrender check: no scene folders with frame records in {out}",
               file=sys.stderr)
         return EXIT_USAGE
+    for line in _unreadable(scenes):
+        print(f"batchrender check: {line}", file=sys.stderr)
     check_scenes(scenes)
     renderers = sorted({f.gl_renderer for s in scenes for f in s.frames if f.gl_renderer})
     result = BatchResult(scenes, {"gathered_from": str(out), "renderers": renderers}, out)
@@ -51,3 +53,11 @@ def run(args: argparse.Namespace) -> int:
                         f"report: {out / 'report.json'}, page: {out / 'index.html'}")
     print("\n".join(lines))
     return EXIT_OK if result.ok else EXIT_FAILED
+
+
+def _unreadable(scenes: list[SceneRecord]) -> list[str]:
+    """One line per record under OUT that could not be read (the file, what was expected)."""
+    errors = [rec.error for rec in scenes if rec.error and "unreadable scene record" in rec.error]
+    errors += [fr.error for rec in scenes for fr in rec.frames
+               if fr.error and "unreadable frame record" in fr.error]
+    return [first_line(e) for e in errors]

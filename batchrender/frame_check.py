@@ -67,14 +67,52 @@ class BodyMeasure:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> BodyMeasure:
-        """Inverse of :meth:`as_dict` (as read back from a frame's JSON)."""
-        ext = d.get("extent")
-        drawn, exp = d.get("drawn_at"), d.get("expected_at")
-        return cls(int(d["index"]), str(d["name"]), int(d["vertices"]), float(d["error_px"]),
-                   float(d["slack_px"]), float(d["worst"]),
-                   None if ext is None else _four(ext), bool(d["inside"]),
-                   None if drawn is None else _two(drawn), None if exp is None else _two(exp),
-                   str(d.get("note", "")), float(d.get("extent_slack_px", 0.0)))
+        """Inverse of :meth:`as_dict` (as read back from a frame's JSON); ValueError saying
+        which key and what was expected for anything else."""
+        if not isinstance(d, Mapping):
+            raise ValueError(f"expected a body's measures (a JSON object), got "
+                             f"{type(d).__name__ if d is not None else 'null'}")
+        name = d.get("name", "?")
+
+        def bad(key: str, what: str) -> ValueError:
+            got = "missing" if key not in d else f"got {d[key]!r:.40}"
+            return ValueError(f"body {name!r:.40}: '{key}': expected {what}, {got}")
+
+        def number(key: str, default: float | None = None) -> float:
+            v = d.get(key, default)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise bad(key, "a finite number")
+            return float(v)
+
+        def count(key: str) -> int:
+            v = d.get(key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise bad(key, "a whole number ≥ 0")
+            return v
+
+        def point(key: str, n: int, required: bool = False) -> Any:
+            if required and key not in d:
+                raise bad(key, f"null or {n} finite numbers")
+            v = d.get(key)
+            if v is None:
+                return None
+            if (not isinstance(v, (list, tuple)) or len(v) != n
+                    or any(isinstance(x, bool) or not isinstance(x, (int, float))
+                           or not math.isfinite(x) for x in v)):
+                raise bad(key, f"null or {n} finite numbers")
+            return tuple(float(x) for x in v)
+
+        if not isinstance(name, str):
+            raise bad("name", "a string")
+        if not isinstance(d.get("inside"), bool):
+            raise bad("inside", "true or false")
+        note = d.get("note", "")
+        if not isinstance(note, str):
+            raise bad("note", "a string")
+        return cls(count("index"), name, count("vertices"), number("error_px"),
+                   number("slack_px"), number("worst"), point("extent", 4, required=True),
+                   d["inside"], point("drawn_at", 2), point("expected_at", 2), note,
+                   number("extent_slack_px", 0.0))
 
 
 def _four(v: Any) -> tuple[float, float, float, float]:

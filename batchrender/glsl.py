@@ -44,6 +44,9 @@ _VERSION = re.compile(r"^[ \t]*#[ \t]*version\b")
 #: a section marker of a one-file program: ``#type vertex``, ``#shader fragment``
 _SECTION = re.compile(r"^[ \t]*#[ \t]*(?:type|shader)[ \t]+([A-Za-z]+)[ \t]*(?://.*)?$")
 _NEWLINE = re.compile(r"\r\n|\r|\n")
+#: a ``#line`` directive of the file itself: it would break the mapping of logs to file:line
+_LINE = re.compile(r"^[ \t]*#[ \t]*line\b")
+_STATEMENT_END = re.compile(r"[;{}]")
 #: the words a section marker may use for each stage
 STAGE_WORDS: dict[str, tuple[str, ...]] = {
     "vertex": ("vertex", "vert", "vs"),
@@ -51,6 +54,11 @@ STAGE_WORDS: dict[str, tuple[str, ...]] = {
 }
 MAX_SOURCE_BYTES = 1024 * 1024
 MAX_INCLUDES = 16
+#: the longest line, and the longest statement (characters between ``;``, ``{`` and ``}``),
+#: a file may have: Mesa's compiler recurses per operand and overflows its stack (a
+#: segfault, the whole batch) on a statement of some 24,000 operands
+MAX_LINE_CHARS = 64 * 1024
+MAX_STATEMENT_CHARS = 16 * 1024
 #: included file k starts at line k·LINE_BASE + 1 (more lines than a MAX_SOURCE_BYTES file has)
 LINE_BASE = 10_000_000
 
@@ -159,6 +167,35 @@ def read_source(path: Path) -> str:
         raise ShaderError(f"{path}: cannot read: {e.strerror or e}") from None
 
 
+def _check_lines(lines: list[str], first: int, path: Path) -> None:
+    """Refuse what the driver must not see: a ``#line`` of the file's own (its errors could
+    not be mapped back to file:line), a line over :data:`MAX_LINE_CHARS`, a statement over
+    :data:`MAX_STATEMENT_CHARS` (``//`` comments not counted) — with the file and line."""
+    run, start = 0, first
+    for n, line in enumerate(lines, start=first):
+        if len(line) > MAX_LINE_CHARS:
+            raise ShaderError(f"{path}:{n}: a line of {len(line)} characters; at most "
+                              f"{MAX_LINE_CHARS}")
+        if _LINE.match(line):
+            raise ShaderError(f"{path}:{n}: '{line.strip()[:60]}': a #line directive is not "
+                              "allowed (batchrender maps compile errors to each file's own "
+                              "lines)")
+        code = line.split("//", 1)[0]  # a // comment is no part of a statement
+        if run == 0:
+            if not code.strip():
+                continue
+            start = n
+        parts = _STATEMENT_END.split(code)
+        run += len(parts[0]) + 1
+        longest = max([run, *(len(x) for x in parts[1:-1])])
+        if longest > MAX_STATEMENT_CHARS:
+            raise ShaderError(f"{path}:{start if longest == run else n}: a statement of more "
+                              f"than {MAX_STATEMENT_CHARS} characters (the GLSL compiler "
+                              f"cannot take one so long); at most {MAX_STATEMENT_CHARS}")
+        if len(parts) > 1:
+            run, start = (len(parts[-1]) + 1 if parts[-1].strip() else 0), n
+
+
 def _stage_of_word(word: str) -> str | None:
     w = word.lower()
     return next((s for s, words in STAGE_WORDS.items() if w in words), None)
@@ -216,6 +253,7 @@ def expand(path: Path, defines: tuple[tuple[str, int], ...], root: Path,
     (``#type vertex`` / ``#type fragment``); an ordinary file is used whole."""
     files: list[Path] = [path]
     lines, marker = _section(split_lines(read_source(path)), stage, path)
+    _check_lines(lines, 1, path)
     vi = next((i for i, line in enumerate(lines) if _VERSION.match(line)), None)
     if vi is None:
         where = f" in its {stage} section" if marker else ""
@@ -225,7 +263,11 @@ def expand(path: Path, defines: tuple[tuple[str, int], ...], root: Path,
     out += [f"#define {k} {int(v)}" for k, v in defines]
     out.append(f"#line {vi + 2} 0")
     out += _expand_lines(lines[vi + 1 :], vi + 2, 0, path, root, files, depth=0)
-    return Source("\n".join(out) + "\n", tuple(files), stage)
+    text = "\n".join(out) + "\n"
+    if (size := len(text.encode("utf-8", "surrogatepass"))) > MAX_SOURCE_BYTES:
+        raise ShaderError(f"{path}: {size} bytes with its includes; at most "
+                          f"{MAX_SOURCE_BYTES}")
+    return Source(text, tuple(files), stage)
 
 
 def _expand_lines(
@@ -242,12 +284,15 @@ def _expand_lines(
             raise ShaderError(f"{path}:{n}: includes nest too deep or too many")
         try:
             inc = resolve_inside(root, m.group(1))
-        except UnsafePath as e:
-            raise ShaderError(f"{path}:{n}: #include \"{m.group(1)}\": {e}") from None
+        except (UnsafePath, OSError) as e:  # OSError: a name too long, say
+            why = e.strerror or e if isinstance(e, OSError) else e
+            raise ShaderError(f"{path}:{n}: #include \"{m.group(1)[:300]}\": {why}") from None
         files.append(inc)
         k = len(files) - 1
         out.append(f"#line {k * LINE_BASE + 1} {k}")
-        out += _expand_lines(split_lines(read_source(inc)), 1, k, inc, root, files, depth + 1)
+        inc_lines = split_lines(read_source(inc))
+        _check_lines(inc_lines, 1, inc)
+        out += _expand_lines(inc_lines, 1, k, inc, root, files, depth + 1)
         out.append(f"#line {string * LINE_BASE + n + 1} {string}")
     return out
 

@@ -18,6 +18,7 @@ from typing import Any
 
 from . import __version__
 from .frame_check import BodyMeasure
+from .sizes import is_size
 
 #: the resolution check's two kinds of failure: a frame whose vertices are not where the
 #: geometry puts them, and a body whose extent differs between two sizes
@@ -51,14 +52,92 @@ class FrameRecord:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> FrameRecord:
-        """Inverse of :meth:`as_dict`; keys it does not know are ignored (TypeError,
-        ValueError or KeyError for a record it cannot read)."""
+        """Inverse of :meth:`as_dict`; keys it does not know are ignored. ValueError saying
+        which key and what was expected for a record it cannot read."""
+        _check_fields(d, "a frame record", _FRAME_FIELDS)
         known = {f.name for f in fields(cls)}
         rec = cls(**{k: v for k, v in d.items() if k in known and k != "bodies"})
         bodies = d.get("bodies")
         if bodies is not None:
-            rec.bodies = [BodyMeasure.from_dict(b) for b in bodies]
+            if not isinstance(bodies, list):
+                raise ValueError(f"'bodies': expected null or a list of body measures, got "
+                                 f"{_kind(bodies)}")
+            out = []
+            for i, b in enumerate(bodies):
+                try:
+                    out.append(BodyMeasure.from_dict(b))
+                except ValueError as e:
+                    raise ValueError(f"'bodies[{i}]': {e}") from None
+            rec.bodies = out
         return rec
+
+
+def _kind(v: Any) -> str:
+    """What a JSON value is, for a message."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return f"{str(v).lower()}"
+    if isinstance(v, (int, float)):
+        return f"the number {v!r:.40}"
+    if isinstance(v, str):
+        return f"the string {v!r:.40}"
+    return "a list" if isinstance(v, list) else f"a {type(v).__name__}"
+
+
+def _is_number(v: Any) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+
+
+def _is_count(v: Any, least: int = 0) -> bool:
+    return not isinstance(v, bool) and isinstance(v, int) and v >= least
+
+
+def _is_strings(v: Any) -> bool:
+    return isinstance(v, list) and all(isinstance(x, str) for x in v)
+
+
+def _is_sizes(v: Any) -> bool:
+    return isinstance(v, list) and all(isinstance(x, str) and is_size(x) for x in v)
+
+
+_STR = ("a string", lambda v: isinstance(v, str))
+_OPT_STR = ("null or a string", lambda v: v is None or isinstance(v, str))
+_OPT_MS = ("null or a finite number", lambda v: v is None or _is_number(v))
+_SIZE = ("a size such as 640x480", lambda v: isinstance(v, str) and is_size(v))
+#: key → (what is expected, test, required)
+_FRAME_FIELDS: dict[str, tuple[str, Any, bool]] = {
+    "scene": (*_STR, True), "size": (*_SIZE, True), "status": (*_STR, False),
+    "error": (*_OPT_STR, False), "png": (*_OPT_STR, False),
+    "render_ms": (*_OPT_MS, False), "readback_ms": (*_OPT_MS, False),
+    "write_ms": (*_OPT_MS, False), "measure_ms": (*_OPT_MS, False),
+    "samples": ("a whole number ≥ 0", _is_count, False),
+    "supersample": ("a whole number ≥ 1", lambda v: _is_count(v, 1), False),
+    "gl_renderer": (*_OPT_STR, False), "png_encoder": (*_OPT_STR, False),
+    "scene_digest": (*_OPT_STR, False),
+}
+_SCENE_FIELDS: dict[str, tuple[str, Any, bool]] = {
+    "scene": (*_STR, True), "file": (*_STR, True), "status": (*_STR, False),
+    "error": (*_OPT_STR, False),
+    "sizes": ("a list of sizes such as 640x480", _is_sizes, False),
+    "effects": ("a JSON object", lambda v: isinstance(v, dict), False),
+    "programs": ("a list of strings", _is_strings, False),
+    "notes": ("a list of strings", _is_strings, False),
+    "digest": (*_OPT_STR, False),
+}
+
+
+def _check_fields(d: Any, what: str, spec: Mapping[str, tuple[str, Any, bool]]) -> None:
+    """ValueError unless ``d`` is a JSON object whose known keys hold what ``spec`` says."""
+    if not isinstance(d, Mapping):
+        raise ValueError(f"expected {what} (a JSON object), got {_kind(d)}")
+    for key, (expected, ok, required) in spec.items():
+        if key not in d:
+            if required:
+                raise ValueError(f"'{key}': missing (expected {expected})")
+            continue
+        if not ok(d[key]):
+            raise ValueError(f"'{key}': expected {expected}, got {_kind(d[key])}")
 
 
 #: the FrameRecord fields that are measured durations: they differ between two runs of the
@@ -180,7 +259,9 @@ class SceneRecord:
 
     @classmethod
     def from_meta(cls, d: Mapping[str, Any]) -> SceneRecord:
-        """Inverse of :meth:`meta_dict` (TypeError or ValueError for one it cannot read)."""
+        """Inverse of :meth:`meta_dict`; ValueError saying which key and what was expected
+        for one it cannot read."""
+        _check_fields(d, "a scene record", _SCENE_FIELDS)
         known = {f.name for f in fields(cls)} - {"frames", "check"}
         return cls(**{k: v for k, v in d.items() if k in known})
 

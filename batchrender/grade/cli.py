@@ -12,6 +12,17 @@ import sys
 from pathlib import Path
 
 
+def _workers(text: str) -> int:
+    """``--workers N``: a whole number ≥ 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of processes ≥ 1, got {text!r}")
+    return n
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = ("Grade a class: each folder in SUBMISSIONS_DIR is one student's "
                           "submission (a scene and its shaders), graded against a rubric in "
@@ -21,7 +32,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="rubric file, JSON or TOML (default: the shipped lecture6.json)")
     parser.add_argument("--out", type=Path, default=Path("out/grades"),
                         help="output folder (default: out/grades)")
-    parser.add_argument("--workers", type=int, default=None, metavar="N",
+    parser.add_argument("--workers", type=_workers, default=None, metavar="N",
                         help="worker processes at once (default: the number of cores + 1)")
     parser.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
                         help="wall-clock limit per submission (default: the rubric's)")

@@ -223,7 +223,7 @@ def preflight(ctx: Context, folder: Path) -> tuple[Submission | None, list[Findi
         return None, [Finding("scene_error", None, f"{rel}: cannot read: {e.strerror}")]
     try:
         raw = json.loads(text)
-    except ValueError:
+    except (ValueError, RecursionError):
         raw = None  # parse_scene below says what is wrong, with line and column
     base = scene_path.parent
     scene_rel = ctx.text(str(scene_path))

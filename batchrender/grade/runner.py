@@ -154,6 +154,40 @@ def grade_class(
     return results, timings
 
 
+def _probe(conn: Connection) -> None:
+    """A probe process: can a context be made here without the workers' limits?"""
+    os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"
+    ok = False
+    try:
+        from ..gl.resources import Gpu
+
+        Gpu(reversed_z=False).release()
+        ok = True
+    except Exception:  # any failure means no context
+        pass
+    conn.send(ok)
+
+
+def _context_without_limit() -> bool:
+    """Whether a process without the workers' memory limit makes a context (then the limit
+    is why a worker could not)."""
+    spawn = mp.get_context("spawn")
+    parent, child = spawn.Pipe(duplex=False)
+    proc = spawn.Process(target=_probe, args=(child,), daemon=True, name="grade-probe")
+    proc.start()
+    child.close()
+    try:
+        return bool(parent.poll(60) and parent.recv())
+    except (EOFError, OSError):
+        return False
+    finally:
+        parent.close()
+        proc.join(10)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(5)
+
+
 def _drain(run: _Run, seconds: float) -> bool:
     """Take every waiting message; True when the worker is finished (done, or gone)."""
     try:
@@ -202,7 +236,13 @@ def _finish(run: _Run, running: dict[Connection, _Run], results: list[Submission
     lim = rubric.limits
     outcome = "graded"
     if run.fatal and run.fatal.startswith("no OpenGL context"):
-        raise ContextUnavailable(run.fatal.removeprefix("no OpenGL context: "))
+        why = run.fatal.removeprefix("no OpenGL context: ")
+        if _context_without_limit():  # the worker's address-space limit is what failed it
+            raise ContextUnavailable(
+                f"the memory limit of {lim.memory_mb} MiB is too low for an OpenGL context "
+                "(a worker within it could not make one; without the limit one is made): raise "
+                "the rubric's limits.memory_mb or --memory-mb")
+        raise ContextUnavailable(why)
     if timed_out:
         outcome = "time_limit"
         if run.ready_at is None:
