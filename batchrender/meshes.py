@@ -116,7 +116,11 @@ def cube() -> NDArray[np.float32]:
 
 
 def builtin(spec: BuiltinMesh) -> MeshData:
-    if spec.builtin == "sphere":
+    if spec.builtin == "sphere" and spec.exact:
+        # the analytic sphere's bound: the cube around the unit sphere (sphere_exact.frag
+        # finds the surface); the resolution check measures these vertices like any body's
+        v, key = cube(), "builtin:sphere:exact-bound"
+    elif spec.builtin == "sphere":
         v = uv_sphere(spec.bands, spec.segments)
         key = f"builtin:sphere:{spec.bands}x{spec.segments}"
     elif spec.builtin == "plane":
@@ -371,7 +375,7 @@ class MeshLibrary:
     def get(self, spec: BuiltinMesh | FileMesh, path: Path | None = None) -> MeshData:
         if isinstance(spec, BuiltinMesh):
             key: tuple[object, ...] = ("builtin", spec.builtin, spec.bands, spec.segments,
-                                       spec.decimals)
+                                       spec.decimals, spec.exact)
             return self._get(key, lambda: builtin(spec))
         assert path is not None
         st = path.stat()

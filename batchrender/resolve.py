@@ -152,6 +152,27 @@ def material_program(scene: Scene, material: Material, base_dir: Path,
     return ProgramSpec(d / "lit.vert", d / "lit.frag", defines, d)
 
 
+def exact_sphere_program(scene: Scene, material: Material,
+                         all_effects: bool = False) -> ProgramSpec:
+    """The program of a built-in material drawn on an analytic sphere (``{"builtin":
+    "sphere", "exact": true}``): shaders/sphere_exact.vert + sphere_exact.frag with the
+    effects :func:`material_program` would switch on, always per fragment (the surface is
+    found per fragment, so ``shading: "vertex"`` has nothing to interpolate); constant:
+    the colour only."""
+    d = shader_dir()
+    vert, frag = d / "sphere_exact.vert", d / "sphere_exact.frag"
+    if all_effects:
+        return ProgramSpec(vert, frag, ALL_EFFECTS, d)
+    if material.shader == "constant":
+        return ProgramSpec(vert, frag, (("CONSTANT", 1),), d)
+    defines = (
+        ("LIGHTS", len(scene.lights)),
+        ("ATTENUATION", int(any(li.attenuated for li in scene.lights))),
+        ("SPECULAR", SPECULAR[str(material.shader)]),
+    )
+    return ProgramSpec(vert, frag, defines, d)
+
+
 def step_matrix(step: Step) -> tf.Mat4:
     if isinstance(step, Translate):
         return tf.translate(step.translate)
@@ -215,9 +236,19 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
         if node.mesh is None or node.mesh not in loaded:
             continue
         assert node.material is not None
+        mat = scene.materials[node.material]
+        program = programs[node.material]
+        spec = scene.meshes[node.mesh]
+        if isinstance(spec, BuiltinMesh) and spec.exact:
+            if isinstance(mat.shader, CustomShader):
+                note = (f"{path}: the analytic sphere ({node.mesh!r}) with the custom shader "
+                        f"of {node.material!r} draws its bound, a cube")
+                if note not in notes:
+                    notes.append(note)
+            else:
+                program = exact_sphere_program(scene, mat, all_effects)
         items.append(DrawItem(index, names[-1], path, loaded[node.mesh], node.material,
-                              scene.materials[node.material], programs[node.material], world,
-                              tf.normal_matrix(world)))
+                              mat, program, world, tf.normal_matrix(world)))
     if issues:
         raise SceneError(str(file), issues)
     specular = tuple(sorted({str(i.material.shader) for i in items

@@ -112,12 +112,23 @@ class PointLight(Model):
 class BuiltinMesh(Model):
     """A mesh generated in code. ``sphere`` is the course's UV sphere (16 bands × 32 segments)
     by default; ``bands``/``segments`` refine it; ``decimals`` rounds every float as a header
-    printed with that many decimals would (the lecture's listing shows 3)."""
+    printed with that many decimals would (the lecture's listing shows 3). ``exact`` (sphere
+    only) draws the analytic sphere instead: a bound (the unit cube's 12 triangles) whose
+    fragment shader intersects the eye ray with the unit sphere (shaders/sphere_exact.frag)."""
 
     builtin: Literal["sphere", "plane", "cube"]
     bands: int = Field(16, ge=2, le=1024)
     segments: int = Field(32, ge=3, le=2048)
     decimals: int | None = Field(None, ge=1, le=9)
+    exact: bool = False
+
+    @model_validator(mode="after")
+    def _exact_sphere_only(self) -> BuiltinMesh:
+        if self.exact and self.builtin != "sphere":
+            raise PydanticCustomError("exact", "'exact' is for the sphere only (the analytic "
+                                      "sphere); a {what} is drawn as its triangles",
+                                      {"what": self.builtin})
+        return self
 
 
 def _relative(v: str) -> str:

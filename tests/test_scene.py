@@ -315,7 +315,7 @@ CASES: list[tuple[str, Mutate, str]] = [
      "meshes.ball.segments: expected an integer, got 3.5"),
     ("mesh-builtin-key-typo", _mesh({"builtin": "sphere", "segmets": 8}),
      "meshes.ball: unknown key 'segmets' (did you mean 'segments'?); "
-     "expected keys: bands, builtin, decimals, segments"),
+     "expected keys: bands, builtin, decimals, exact, segments"),
     ("mesh-file-decimals-0", _mesh({"file": "a.obj", "decimals": 0}),
      "meshes.ball.decimals: must be ≥ 1, got 0"),
     ("mesh-file-key-typo", _mesh({"file": "a.obj", "decimal": 3}),

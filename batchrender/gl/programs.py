@@ -109,7 +109,12 @@ def build_program(ctx: moderngl.Context, spec: ProgramSpec, fragment_override: s
     root = spec.root or spec.vertex.parent
     vs = expand(spec.vertex, spec.defines, root, stage="vertex")  # a #type file's section
     frag = shader_dir() / fragment_override if fragment_override else spec.fragment
-    fs = expand(frag, spec.defines, shader_dir() if fragment_override else root,
+    defines = spec.defines
+    if fragment_override == "id.frag" and spec.fragment == shader_dir() / "sphere_exact.frag":
+        # the analytic sphere's id: its own fragment shader (the bound would cover the
+        # whole cube), writing objectId where the ray hits
+        frag, defines = spec.fragment, (*defines, ("EXACT_ID", 1))
+    fs = expand(frag, defines, shader_dir() if fragment_override else root,
                 stage="fragment")
     try:
         # every program can write gl_Position to a feedback buffer (the resolution check)
