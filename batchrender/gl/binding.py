@@ -42,6 +42,8 @@ import moderngl
 import numpy as np
 from numpy.typing import NDArray
 
+from .entry_points import gl_function
+
 #: the products of canonical matrices a shader may take as one uniform (float64 on the CPU)
 VP = "projectionMatrix·viewMatrix"
 MVP = "projectionMatrix·viewMatrix·modelMatrix"
@@ -208,29 +210,9 @@ _GL_ACTIVE_UNIFORMS = 0x8B86
 _GL_UNIFORM_TYPE, _GL_UNIFORM_SIZE, _GL_UNIFORM_BLOCK_INDEX = 0x8A37, 0x8A38, 0x8A3A
 _GL_UNIFORM_OFFSET, _GL_UNIFORM_ARRAY_STRIDE = 0x8A3B, 0x8A3C
 _GL_UNIFORM_MATRIX_STRIDE, _GL_UNIFORM_IS_ROW_MAJOR = 0x8A3D, 0x8A3E
-_gl_calls: dict[str, Any] = {}
-
-
 def _gl(name: str, *argtypes: Any) -> Any:
-    """A GL 3.1 entry point moderngl does not wrap, through ``eglGetProcAddress`` (the
-    context is EGL's); OSError when there is none."""
-    fn = _gl_calls.get(name)
-    if fn is None:
-        import ctypes
-
-        try:
-            egl = ctypes.CDLL("libEGL.so.1")
-        except OSError:
-            import ctypes.util
-
-            egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
-        get = egl.eglGetProcAddress
-        get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
-        addr = get(name.encode())
-        if not addr:
-            raise OSError(f"{name} is not available")
-        fn = _gl_calls[name] = ctypes.CFUNCTYPE(None, *argtypes)(addr)
-    return fn
+    """A GL 3.1 entry point moderngl does not wrap (:func:`.entry_points.gl_function`)."""
+    return gl_function(name, *argtypes)
 
 
 def _block_members(program: int) -> dict[int, list[ActiveInput]] | None:

@@ -7,9 +7,9 @@ Reversed-Z depth needs ``glClipControl`` and float32 depth renderbuffers
 
 from __future__ import annotations
 
-from typing import Any
-
 import moderngl
+
+from .entry_points import gl_function
 
 GL_LOWER_LEFT = 0x8CA1
 GL_ZERO_TO_ONE = 0x935F
@@ -34,21 +34,8 @@ class DirectCalls:
         if ctx.version_code < 450 and not {"GL_ARB_clip_control",
                                            "GL_ARB_direct_state_access"} <= exts:
             raise OSError("needs OpenGL 4.5 or GL_ARB_clip_control + direct state access")
-        try:  # the usual soname first: find_library runs ldconfig in a subprocess
-            egl = ctypes.CDLL("libEGL.so.1")
-        except OSError:
-            import ctypes.util
-
-            egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
-        get = egl.eglGetProcAddress
-        get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
         u, i = ctypes.c_uint, ctypes.c_int
-
-        def load(name: str, *args: Any) -> Any:
-            addr = get(name.encode())
-            if not addr:
-                raise OSError(f"{name} is not available")
-            return ctypes.CFUNCTYPE(None, *args)(addr)
+        load = gl_function
 
         self._clip_control = load("glClipControl", u, u)
         self._storage = load("glNamedRenderbufferStorageMultisample", u, i, u, i, i)
@@ -85,28 +72,6 @@ GL_TRIANGLES = 0x0004
 GL_VIEWPORT = 0x0BA2
 
 
-def _loader() -> Any:
-    """``load(name, *argtypes)``: a GL entry point through ``eglGetProcAddress``."""
-    import ctypes
-
-    try:  # the usual soname first: find_library runs ldconfig in a subprocess
-        egl = ctypes.CDLL("libEGL.so.1")
-    except OSError:
-        import ctypes.util
-
-        egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
-    get = egl.eglGetProcAddress
-    get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
-
-    def load(name: str, *args: Any) -> Any:
-        addr = get(name.encode())
-        if not addr:
-            raise OSError(f"{name} is not available")
-        return ctypes.CFUNCTYPE(None, *args)(addr)
-
-    return load
-
-
 class FeedbackCalls:
     """Transform feedback (OpenGL 3.0) around a draw moderngl makes no room for: the draw
     that writes the colour also writes every vertex's ``gl_Position`` into a buffer, and
@@ -117,7 +82,7 @@ class FeedbackCalls:
     def __init__(self) -> None:
         import ctypes
 
-        load = _loader()
+        load = gl_function
         u, i = ctypes.c_uint, ctypes.c_int
         self._use = load("glUseProgram", u)
         self._bind_vao = load("glBindVertexArray", u)
