@@ -26,7 +26,7 @@ from .meshes import MeshLibrary
 from .outdir import INDEX, REPORT, SCENE_RECORD, frame_png, write_frame_record, write_scene_record
 from .output import DEFAULT_PNG_LEVEL, png_encoder, remove_stale_temps
 from .plan import Plan, Task, plan
-from .records import BatchResult, FrameRecord, first_line, settle
+from .records import INTERRUPTED, BatchResult, FrameRecord, first_line, settle
 
 if TYPE_CHECKING:
     from .gl.resources import Gpu
@@ -202,8 +202,17 @@ def run_batch(
     from .publish import publish  # after the frames: the first PNG comes sooner
     from .resolution_check import check_scenes
 
+    signum = int(getattr(interrupted, "signum", 2))
+    signame = {2: "SIGINT", 15: "SIGTERM"}.get(signum, f"signal {signum}")
+    if interrupted is not None:  # what the run did not get to says so (no record is written)
+        done = {(f.scene, f.size) for rec in p.scenes for f in rec.frames}
+        for t in p.tasks:
+            if (t.scene, t.size) not in done:
+                by_name[t.scene].frames.append(FrameRecord(
+                    t.scene, t.size, status=INTERRUPTED,
+                    error=f"not rendered: the run was interrupted by {signame}"))
     for rec in p.scenes:
-        if blocked:  # back in plan order
+        if blocked or interrupted is not None:  # back in plan order
             order = {size: i for i, size in enumerate(rec.sizes)}
             rec.frames.sort(key=lambda f: order.get(f.size, len(order)))
         settle(rec)
@@ -212,9 +221,8 @@ def run_batch(
     encoders = sorted({f.png_encoder for rec in p.scenes for f in rec.frames if f.png_encoder})
     run = {**how, "png_encoder": ", ".join(encoders) or png_encoder(), "png_level": png_level,
            "check": check}
-    signum = int(getattr(interrupted, "signum", 2))
     if interrupted is not None:
-        run["interrupted"] = {2: "SIGINT", 15: "SIGTERM"}.get(signum, f"signal {signum}")
+        run["interrupted"] = signame
     result = BatchResult(p.scenes, gl_info, out_dir, run)
     publish(result, junit)
     if interrupted is not None:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE
+from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, exit_for_signal
 
 #: Commands that live in their own modules: name → (module, one-line help). The module
 #: defines ``configure(parser)`` (arguments only: light imports) and ``run(args) -> int``;
@@ -149,14 +149,6 @@ def _out_error(out: Path) -> str | None:
     return None
 
 
-def _write_error(e: OSError) -> str:
-    """One line for a file the run could not write."""
-    where = e.filename2 or e.filename or "output"  # a rename: filename2 is its target
-    if isinstance(e, IsADirectoryError):
-        return f"{where}: expected a file, found a folder: {e.strerror}"
-    return f"{where}: cannot write: {e.strerror or e}"
-
-
 class Terminated(KeyboardInterrupt):
     """A signal (SIGTERM) turned into the same clean stop as SIGINT."""
 
@@ -209,7 +201,7 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
     from .errors import ContextUnavailable
     from .executors import ExecutorUnavailable
     from .gl.resources import Gpu  # noqa: F401  (imported now, frozen below with the rest)
-    from .output import DEFAULT_PNG_LEVEL
+    from .output import DEFAULT_PNG_LEVEL, write_error
     from .plan import parse_shard
     from .render import SceneRenderer  # noqa: F401
     from .sizes import parse_size
@@ -254,14 +246,14 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
         print(f"batchrender: interrupted by {signal.Signals(e.signum).name}: "
               f"{s['frames_ok']}/{s['frames']} frames rendered, reported in "
               f"{args.out / 'report.json'}", file=sys.stderr)
-        return 128 + e.signum
+        return exit_for_signal(e.signum)
     except KeyboardInterrupt as e:  # before any frame: nothing to report
         signum = getattr(e, "signum", signal.SIGINT)
         print(f"batchrender: interrupted by {signal.Signals(signum).name} before rendering",
               file=sys.stderr)
-        return 128 + signum
+        return exit_for_signal(signum)
     except OSError as e:
-        print(f"batchrender: {_write_error(e)}", file=sys.stderr)
+        print(f"batchrender: {write_error(e)}", file=sys.stderr)
         return EXIT_USAGE
     finally:
         if main_thread:

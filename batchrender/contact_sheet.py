@@ -17,7 +17,15 @@ from urllib.parse import quote
 
 from .frame_check import BodyMeasure
 from .output import atomic_write
-from .records import POSITION, Failure, FrameRecord, SceneCheck, SceneRecord, checks_of
+from .records import (
+    INTERRUPTED,
+    POSITION,
+    Failure,
+    FrameRecord,
+    SceneCheck,
+    SceneRecord,
+    checks_of,
+)
 from .sizes import size_key, split_size
 
 #: thumbnails fit inside this box (CSS pixels), keeping the frame's aspect
@@ -34,7 +42,7 @@ h1 { font-size: 1.4em; margin: 0 0 .2em; }
 .status { font-size: .75em; padding: .1em .5em; border-radius: 1em; background: #e3f3e3;
           color: #1a6b1a; }
 .status.failed, .status.load-failed { background: #fbe3e3; color: #a11; }
-.status.vacuous, .status.unchecked { background: #eee; color: #555; }
+.status.vacuous, .status.unchecked, .status.interrupted { background: #eee; color: #555; }
 .frames { display: flex; flex-wrap: wrap; gap: 1em; align-items: flex-start; }
 .frame { margin: 0; max-width: 300px; }
 .thumb { position: relative; background: #000; outline: 1px solid #ccc; }
@@ -113,6 +121,8 @@ def _by_object(fails: Sequence[Failure]) -> dict[str, list[Failure]]:
 def _scene_status(rec: SceneRecord, check: SceneCheck | None) -> str:
     if rec.status == "failed" and not rec.frames:
         return "load-failed"
+    if rec.status == INTERRUPTED:
+        return INTERRUPTED
     if check is None:
         return "failed" if rec.status != "ok" else "unchecked"
     if rec.status != "ok":
@@ -151,7 +161,9 @@ def _scene_html(rec: SceneRecord, check: SceneCheck | None) -> str:
         else:
             err = html.escape((fr.error or "not rendered").splitlines()[0][:160])
             parts.append(f'<div class="thumb failed placeholder" style="{style}">{err}</div>')
-        if fr.status != "ok":
+        if fr.status == INTERRUPTED:
+            caption = "– not rendered (the run was interrupted)"
+        elif fr.status != "ok":
             caption = '<span class="bad">✗ render failed</span>'
         elif fails:
             caption = (f'<span class="bad">✗ {len(fails)} failed check'

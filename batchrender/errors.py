@@ -12,6 +12,12 @@ from dataclasses import dataclass
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
+def exit_for_signal(signum: int) -> int:
+    """The exit code of a command a signal stopped (after its report): 128 + the signal's
+    number, as a shell shows it (SIGINT 130, SIGTERM 143)."""
+    return 128 + int(signum)
+
+
 @dataclass(frozen=True)
 class Issue:
     """One problem at one place: ``path`` is a JSON path such as ``objects[2].transform[0]``."""
@@ -47,6 +53,10 @@ class ShaderError(BatchrenderError):
 
 class ContextUnavailable(BatchrenderError):
     """No headless OpenGL 3.3 context could be made (no EGL, no Mesa driver, too old)."""
+
+
+class OutputError(BatchrenderError):
+    """A file of the run's output could not be written (a full disk, something in the way)."""
 
 
 class LimitExceeded(BatchrenderError):

@@ -15,7 +15,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .output import atomic_write
-from .records import EXTENT, POSITION, FrameRecord, SceneCheck, SceneRecord, checks_of
+from .records import (
+    EXTENT,
+    INTERRUPTED,
+    POSITION,
+    FrameRecord,
+    SceneCheck,
+    SceneRecord,
+    checks_of,
+)
 from .sizes import size_key
 
 CHECKS = ("render", "projection", "agreement")
@@ -36,6 +44,10 @@ def _case(suite: ET.Element, scene: str, name: str, *, time_ms: float | None = N
 def _frame_cases(suite: ET.Element, rec: SceneRecord, fr: FrameRecord,
                  check: SceneCheck | None) -> None:
     size = fr.size
+    if fr.status == INTERRUPTED:  # not the scene's fault: skipped, not failed
+        for c in CHECKS:
+            _case(suite, rec.scene, f"{size} {c}", skipped=fr.error or INTERRUPTED)
+        return
     _case(suite, rec.scene, f"{size} render", time_ms=(fr.render_ms or 0.0) + (fr.write_ms or 0.0),
           failure=None if fr.status == "ok" else (fr.error or "failed"))
     if fr.status != "ok":

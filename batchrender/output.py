@@ -55,8 +55,10 @@ def atomic_write(path: Path, data: bytes) -> None:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
         tmp.replace(path)
-    except BaseException:
+    except BaseException as e:
         tmp.unlink(missing_ok=True)
+        if isinstance(e, OSError) and e.errno and e.filename is None:  # say which file
+            e.filename = str(path)
         raise
 
 
@@ -87,6 +89,14 @@ def remove_stale_temps(folder: Path) -> list[Path]:
         except OSError:
             continue
     return removed
+
+
+def write_error(e: OSError) -> str:
+    """One line for a file that could not be written (the file, what was wrong)."""
+    where = e.filename2 or e.filename or "output"  # a rename: filename2 is its target
+    if isinstance(e, IsADirectoryError):
+        return f"{where}: expected a file, found a folder: {e.strerror}"
+    return f"{where}: cannot write: {e.strerror or e}"
 
 
 def probe_writable(folder: Path) -> None:

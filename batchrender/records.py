@@ -22,6 +22,9 @@ from .sizes import is_size
 
 #: the resolution check's two kinds of failure: a frame whose vertices are not where the
 #: geometry puts them, and a body whose extent differs between two sizes
+#: the status of a frame (and a scene) a stopped run did not get to
+INTERRUPTED = "interrupted"
+
 POSITION = "position"
 EXTENT = "extent"
 
@@ -32,7 +35,8 @@ class FrameRecord:
 
     scene: str
     size: str
-    status: str = "pending"  #: "ok" | "failed"
+    #: "ok" | "failed" | "interrupted" (the run was stopped before this frame was rendered)
+    status: str = "pending"
     error: str | None = None
     png: str | None = None  #: relative to the output folder
     render_ms: float | None = None  #: draw (with the capture of gl_Position), MSAA resolve
@@ -236,7 +240,8 @@ class SceneRecord:
 
     scene: str  #: output folder name
     file: str
-    status: str = "pending"  #: "ok" | "failed"
+    #: "ok" | "failed" | "interrupted" (loaded, some sizes not rendered: the run was stopped)
+    status: str = "pending"
     error: str | None = None
     sizes: list[str] = field(default_factory=list)
     effects: dict[str, Any] = field(default_factory=dict)
@@ -289,10 +294,12 @@ class BatchResult:
         checked = [s.check for s in self.scenes if s.check is not None]
         return {
             "scenes": len(self.scenes),
-            "scenes_failed": sum(s.status != "ok" for s in self.scenes),
+            "scenes_failed": sum(s.status not in ("ok", INTERRUPTED) for s in self.scenes),
+            "scenes_interrupted": sum(s.status == INTERRUPTED for s in self.scenes),
             "frames": len(frames),
             "frames_ok": sum(f.status == "ok" for f in frames),
-            "frames_failed": sum(f.status != "ok" for f in frames),
+            "frames_failed": sum(f.status not in ("ok", INTERRUPTED) for f in frames),
+            "frames_interrupted": sum(f.status == INTERRUPTED for f in frames),
             "scenes_checked": len(checked),
             "checks_failed": sum(len(c.failures) for c in checked),
         }
@@ -308,14 +315,20 @@ def checks_of(scenes: Iterable[SceneRecord]) -> dict[str, SceneCheck]:
 
 
 def settle(rec: SceneRecord) -> None:
-    """A loaded scene fails when any of its frames failed; its error then says which."""
-    failed = [f for f in rec.frames if f.status != "ok"]
+    """A loaded scene fails when any of its frames failed; its error then says which. One
+    with no failed frame but frames an interrupted run never rendered is "interrupted"."""
+    failed = [f for f in rec.frames if f.status not in ("ok", INTERRUPTED)]
+    stopped = [f for f in rec.frames if f.status == INTERRUPTED]
     if failed and rec.status == "ok":
         rec.status = "failed"
         errors = dict.fromkeys(f.error or "" for f in failed)
         rec.error = "\n".join(errors) if len(errors) == 1 else (
             f"{len(failed)} of {len(rec.frames)} sizes failed: " + "; ".join(
                 f"{f.size}: {first_line(f.error or '')}" for f in failed))
+    elif stopped and rec.status == "ok":
+        rec.status = INTERRUPTED
+        rec.error = (f"{len(stopped)} of {len(rec.frames)} sizes not rendered "
+                     f"({', '.join(f.size for f in stopped)}): {stopped[0].error}")
 
 
 def first_line(text: str) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from .records import SceneCheck, SceneRecord, checks_of
+from .records import INTERRUPTED, SceneCheck, SceneRecord, checks_of
 from .sizes import size_key
 
 
@@ -14,6 +14,8 @@ def cell(rec: SceneRecord, size: str, check: SceneCheck | None) -> str:
     fr = next((f for f in rec.frames if f.size == size), None)
     if fr is None:
         return "–"
+    if fr.status == INTERRUPTED:
+        return "– stopped"
     if fr.status != "ok":
         return "✗ render"
     fails = check.failed_at(size) if check else []
@@ -41,7 +43,8 @@ def table(scenes: Sequence[SceneRecord]) -> str:
 
 
 LEGEND = ("✓ rendered, checks passed · ✗ failed: the measure furthest out of tolerance "
-          "(+ how many more) · – not rendered at this size")
+          "(+ how many more) · – not rendered at this size (stopped: the run was interrupted "
+          "first)")
 
 
 def summary_lines(scenes: Sequence[SceneRecord], *, limit: int = 20,

@@ -14,12 +14,12 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import BatchrenderError
+from .errors import BatchrenderError, OutputError
 from .frame_check import FrameChecker
 from .gl.resources import Gpu
 from .meshes import MeshLibrary
 from .outdir import frame_png, write_frame_record
-from .output import DEFAULT_PNG_LEVEL, png_encoder, write_png
+from .output import DEFAULT_PNG_LEVEL, png_encoder, write_error, write_png
 from .plan import Task
 from .records import FrameRecord
 from .render import SceneRenderer
@@ -129,7 +129,10 @@ class Worker:
                 fr.measure_ms = (time.perf_counter() - t_start) * 1e3
             t0 = time.perf_counter()
             rel = frame_png(task.scene, task.size)
-            write_png(self.out_dir / rel, frame.rgb, self.png_level)
+            try:
+                write_png(self.out_dir / rel, frame.rgb, self.png_level)
+            except OSError as e:  # a full disk, a folder in the way: this frame fails
+                raise OutputError(write_error(e)) from None
             fr.write_ms = (time.perf_counter() - t0) * 1e3
             fr.png, fr.status, fr.png_encoder = rel, "ok", self.encoder
             fr.render_ms, fr.readback_ms = frame.draw_ms, frame.readback_ms
@@ -141,7 +144,11 @@ class Worker:
 
             fr.status = "failed"
             fr.error = f"internal error: {type(e).__name__}: {e}\n{traceback.format_exc(limit=8)}"
-        write_frame_record(self.out_dir, fr)
+        try:
+            write_frame_record(self.out_dir, fr)
+        except OSError as e:  # the PNG may be there, but the frame cannot be gathered
+            fr.status, fr.png = "failed", None
+            fr.error = "\n".join(filter(None, (write_error(e), fr.error)))
         return fr
 
     def close(self) -> None:

@@ -7,9 +7,11 @@ written, nothing written outside ``--out``."""
 from __future__ import annotations
 
 import errno
+import io
 import json
 import os
 import signal
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
@@ -141,6 +143,45 @@ def test_out_on_a_full_disk(tmp_path: Path, good: Path, monkeypatch: pytest.Monk
 
 
 @pytest.mark.gl
+def test_the_disk_fills_while_a_frame_is_written(tmp_path: Path, good: Path,
+                                                  monkeypatch: pytest.MonkeyPatch,
+                                                  capsys: pytest.CaptureFixture[str],
+                                                  gpu: Any) -> None:
+    """The probe passed, then the disk filled: that frame fails with one line naming its
+    file, the other scene is written and reported, and nothing half-written is left."""
+    bad = write(tmp_path / "scenes" / "full.json", minimal_scene())
+    out = tmp_path / "out"
+    real = os.fdopen
+
+    class Full(io.RawIOBase):  # a file on a disk that is full
+        def __init__(self, fd: int) -> None:
+            self.fd = fd
+
+        def write(self, data: Any) -> int:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+        def close(self) -> None:
+            os.close(self.fd)
+            super().close()
+
+    def fdopen(fd: int, *args: Any, **kwargs: Any) -> Any:
+        if os.readlink(f"/proc/self/fd/{fd}").startswith(str(out / "full" / ".64x48.png.")):
+            return Full(fd)
+        return real(fd, *args, **kwargs)
+
+    monkeypatch.setattr(os, "fdopen", fdopen)
+    code, outp, err = run(capsys, "--out", out, good, bad)
+    assert code == 1, err
+    assert "Traceback" not in outp + err
+    by = assert_good_written(out)
+    (frame,) = by["full"]["frames"]
+    assert frame["status"] == "failed"
+    assert frame["error"].count("\n") == 0 and os.strerror(errno.ENOSPC) in frame["error"]
+    assert str(out / "full") in frame["error"] and "internal error" not in frame["error"]
+    assert not list(out.rglob("*.tmp")) and not (out / "full" / "64x48.png").exists()
+
+
+@pytest.mark.gl
 def test_a_file_where_a_scenes_folder_goes(tmp_path: Path, good: Path,
                                            capsys: pytest.CaptureFixture[str],
                                            gpu: Any) -> None:
@@ -247,14 +288,27 @@ def _interrupted(tmp_path: Path, good: Path, capsys: pytest.CaptureFixture[str],
                  expected: int, name: str) -> None:
     later = write(tmp_path / "scenes" / "later.json", minimal_scene())
     out = tmp_path / "out"
-    code, _, err = run(capsys, "--out", out, good, later)
+    code, _, err = run(capsys, "--out", out, "--junit", tmp_path / "junit.xml", good, later)
     assert code == expected
+    suites = {el.get("name"): el for el in ET.parse(tmp_path / "junit.xml").getroot()}
+    stopped = suites["batchrender.later"]
+    assert stopped.get("failures") == "0" and stopped.get("skipped") == stopped.get("tests") != "0"
     line = one_line(err)
     assert f"interrupted by {name}" in line and str(out / "report.json") in line
     by = assert_good_written(out)
     assert by[""]["run"]["interrupted"] == name
-    assert by["later"]["frames"] == []
+    # the scene the run did not get to is neither ok nor failed: interrupted, everywhere
+    assert by["later"]["status"] == "interrupted"
+    assert "not rendered" in by["later"]["error"] and name in by["later"]["error"]
+    assert [(f["size"], f["status"]) for f in by["later"]["frames"]] == [("64x48", "interrupted")]
+    assert by[""]["summary"]["scenes_failed"] == 0
+    assert by[""]["summary"]["scenes_interrupted"] == 1
+    assert by[""]["summary"]["frames_interrupted"] == 1
     assert not (out / "later" / "64x48.png").exists()
+    assert not (out / "later" / "64x48.json").exists()  # no record of a frame never rendered
+    page = (out / "index.html").read_text()
+    later = page[page.index('data-scene="later"'):]
+    assert 'data-status="interrupted"' in later[:200] and "not rendered" in later
 
 
 @pytest.mark.gl
