@@ -15,10 +15,12 @@ Both are lossless; the tests decode every encoder's output with Pillow and compa
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import math
 import os
 import re
+import stat
 import struct
 from pathlib import Path
 from typing import Any, Literal
@@ -40,9 +42,11 @@ _BAND_BYTES = 1 << 18  #: rows handed to zlib-ng at a time
 def atomic_write(path: Path, data: bytes) -> None:
     """Write ``data`` so that ``path`` is either the old file or the whole new one: into a
     new file next to it (``.<name>.<random>.tmp``, created exclusively, so writers on other
-    processes or machines sharing the folder never collide), then renamed over it. The file
-    gets the usual permissions (0666 less the umask). (Not :mod:`tempfile`: importing it
-    would cost every process's start.)"""
+    processes or machines sharing the folder never collide), then renamed over it. The temp
+    file is locked (``flock``) from before its first byte until after the rename, so that
+    :func:`remove_stale_temps` in a concurrent run leaves it alone. The file gets the usual
+    permissions (0666 less the umask). (Not :mod:`tempfile`: importing it would cost every
+    process's start.)"""
     path.parent.mkdir(parents=True, exist_ok=True)
     while True:
         tmp = path.parent / f".{path.name}.{os.urandom(6).hex()}.tmp"
@@ -52,7 +56,8 @@ def atomic_write(path: Path, data: bytes) -> None:
         except FileExistsError:  # pragma: no cover - 2⁴⁸ names
             continue
     try:
-        with os.fdopen(fd, "wb") as f:
+        fcntl.flock(fd, fcntl.LOCK_EX)  # new and empty: nobody else can hold it
+        with os.fdopen(fd, "wb", closefd=False) as f:
             f.write(data)
         tmp.replace(path)
     except BaseException as e:
@@ -60,6 +65,8 @@ def atomic_write(path: Path, data: bytes) -> None:
         if isinstance(e, OSError) and e.errno and e.filename is None:  # say which file
             e.filename = str(path)
         raise
+    finally:
+        os.close(fd)  # releases the lock, after the rename
 
 
 #: the names :func:`atomic_write` gives its temp files (6 random bytes, in hex)
@@ -72,8 +79,10 @@ def is_temp_name(name: str) -> bool:
 
 
 def remove_stale_temps(folder: Path) -> list[Path]:
-    """Remove the temp files an interrupted :func:`atomic_write` left in ``folder`` (regular
-    files named like its temp files only; nothing else, no subfolder, no link followed).
+    """Remove the temp files an interrupted :func:`atomic_write` left in ``folder``: regular
+    files named like its temp files that no writer holds locked and that have bytes in them
+    (a writer locks before it writes, so an empty unlocked one may be a writer between its
+    ``open`` and its lock: left alone). Nothing else, no subfolder, no link followed.
     Returns what was removed; a folder that cannot be listed is left as it is."""
     removed: list[Path] = []
     try:
@@ -81,13 +90,24 @@ def remove_stale_temps(folder: Path) -> list[Path]:
     except OSError:
         return removed
     for e in entries:
+        if not is_temp_name(e.name):
+            continue
         try:
-            if is_temp_name(e.name) and e.is_file(follow_symlinks=False):
-                path = Path(e.path)
-                path.unlink()
-                removed.append(path)
+            fd = os.open(e.path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+        except OSError:  # a link, gone already, or not ours to read
+            continue
+        try:
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode) or st.st_size == 0:
+                continue
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # held: a live writer's
+            path = Path(e.path)
+            path.unlink()  # renamed meanwhile: FileNotFoundError, skipped
+            removed.append(path)
         except OSError:
             continue
+        finally:
+            os.close(fd)
     return removed
 
 

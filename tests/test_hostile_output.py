@@ -154,19 +154,20 @@ def test_the_disk_fills_while_a_frame_is_written(tmp_path: Path, good: Path,
     real = os.fdopen
 
     class Full(io.RawIOBase):  # a file on a disk that is full
-        def __init__(self, fd: int) -> None:
-            self.fd = fd
+        def __init__(self, fd: int, closefd: bool) -> None:
+            self.fd, self.closefd = fd, closefd
 
         def write(self, data: Any) -> int:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
         def close(self) -> None:
-            os.close(self.fd)
+            if self.closefd:
+                os.close(self.fd)
             super().close()
 
     def fdopen(fd: int, *args: Any, **kwargs: Any) -> Any:
         if os.readlink(f"/proc/self/fd/{fd}").startswith(str(out / "full" / ".64x48.png.")):
-            return Full(fd)
+            return Full(fd, kwargs.get("closefd", True))
         return real(fd, *args, **kwargs)
 
     monkeypatch.setattr(os, "fdopen", fdopen)

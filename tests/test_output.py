@@ -269,3 +269,62 @@ def test_a_failed_write_leaves_the_old_file_and_no_temp(tmp_path: Path,
         write_png(path, picture(8, 8, 3, seed=9))
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["f.png"]
+
+
+# --- temp files and concurrent runs: a run's cleanup must not take a live writer's file ---
+
+
+def test_a_cleanup_at_the_worst_moment_leaves_a_live_write_whole(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Another run's remove_stale_temps between the last byte and the rename (where an
+    unlocked, non-empty temp looks exactly like an interrupted one) removes nothing."""
+    target = tmp_path / "a.png"
+    real = Path.replace
+    swept: list[list[Path]] = []
+
+    def replace(self: Path, dest: Any) -> Any:
+        swept.append(output.remove_stale_temps(self.parent))
+        return real(self, dest)
+
+    monkeypatch.setattr(Path, "replace", replace)
+    output.atomic_write(target, b"whole")
+    assert swept == [[]]
+    assert target.read_bytes() == b"whole"
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def _hold_lock(path: Path) -> Any:
+    """A child process that writes ``path`` and holds it locked (as atomic_write does)."""
+    import subprocess
+
+    code = ("import fcntl, os, sys, time\n"
+            "fd = os.open(sys.argv[1], os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)\n"
+            "fcntl.flock(fd, fcntl.LOCK_EX); os.write(fd, b'partial')\n"
+            "print('held', flush=True); time.sleep(60)\n")
+    child = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE,
+                             text=True)
+    assert child.stdout is not None and child.stdout.readline() == "held\n"
+    return child
+
+
+def test_a_temp_another_process_is_writing_is_left_until_it_dies(tmp_path: Path) -> None:
+    live = tmp_path / ".a.png.0123456789ab.tmp"
+    orphan = tmp_path / ".b.png.ba9876543210.tmp"
+    orphan.write_bytes(b"partial")  # nobody holds it: an interrupted write
+    child = _hold_lock(live)
+    try:
+        assert output.remove_stale_temps(tmp_path) == [orphan]
+        assert live.read_bytes() == b"partial"
+    finally:
+        child.kill()
+        child.wait()
+    assert output.remove_stale_temps(tmp_path) == [live]  # its writer is gone
+    assert not live.exists()
+
+
+def test_an_empty_unlocked_temp_is_left(tmp_path: Path) -> None:
+    """A writer between its open and its lock has an empty, unlocked file: not removed."""
+    fresh = tmp_path / ".a.png.0123456789ab.tmp"
+    fresh.touch()
+    assert output.remove_stale_temps(tmp_path) == []
+    assert fresh.exists()
