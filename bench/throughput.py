@@ -1,7 +1,8 @@
 """Throughput of batchrender against the floor and pyrender, side by side in one run.
 
     python -m bench.throughput [--quick] [--copies N] [--reps R] [--no-pyrender]
-                               [--wait-quiet S] [--keep DIR]
+                               [--wait-quiet S] [--keep DIR] [--baseline REV]
+                               [--throughput-only]
 
 Workload: the shipped scenes plus N copies of the four-spheres scene with varied materials
 (generated into a temporary folder), at 640×480, 1280×720, 1920×1080, 1080×1920 and
@@ -32,6 +33,11 @@ reports), the child's peak RSS (of the parent process: with --jobs 2, one of the
 CPU utilisation (user+sys over wall, children included; 200 % is both cores). Then the
 targets (met or not), cold start, memory over a long run (``bench.memory``) and the levers
 (``bench.levers``), each of those two in a process of its own.
+
+``--baseline REV`` adds the four batchrender rows run from REV (checked out with ``git
+worktree`` into the work folder) to the same rounds, and a table of this checkout's wall
+time over REV's per row, paired per round: "unchanged" is a ratio within 5 % of 1.
+``--throughput-only`` stops after the two throughput sections.
 """
 
 from __future__ import annotations
@@ -86,6 +92,7 @@ class Contender:
     kind: str  #: "floor" | "batchrender" | "pyrender"
     argv: list[str]
     env: dict[str, str] = field(default_factory=dict)
+    cwd: Path = ROOT  #: a baseline's checkout (``python -m`` imports from the cwd first)
 
     def command(self, inputs: Sequence[Path], out: Path, sizes: Sequence[str]) -> list[str]:
         size_args = [a for s in sizes for a in ("--size", s)]
@@ -148,6 +155,26 @@ def contenders(pyrender: bool, msaa: bool) -> list[Contender]:
     return out
 
 
+def baseline_contenders(cs: Sequence[Contender], rev: str, tree: Path) -> list[Contender]:
+    """The batchrender contenders again, importing batchrender from ``tree`` (REV)."""
+    env = {"PYTHONPATH": str(tree)}
+    return [Contender(f"{c.name} @ {rev}", c.kind, c.argv, env, tree)
+            for c in cs if c.kind == "batchrender"]
+
+
+def against_baseline(runs: dict[str, list[Result]], rev: str) -> list[list[str]]:
+    """Each batchrender row's wall time over the same row at ``rev``, paired per round."""
+    rows = []
+    for name in (NO_CHECK, NO_CHECK_J2, CHECKED, CHECKED_J2):
+        ratio = paired(runs, name, f"{name} @ {rev}")
+        if ratio is not None:
+            med, lo, hi = ratio
+            rows.append([name, f"{med:.3f}× ({lo:.3f}–{hi:.3f})", "0.95–1.05",
+                         "unchanged" if 0.95 <= med <= 1.05 else
+                         ("faster" if med < 0.95 else "SLOWER")])
+    return rows
+
+
 def summarise(c: Contender, run: ChildRun, out: Path) -> Result:
     if run.returncode not in (0, 1) or (c.kind != "batchrender" and run.returncode):
         raise RuntimeError(f"{c.name} exited {run.returncode}:\n{run.stderr[-3000:]}")
@@ -172,7 +199,7 @@ def run_all(cs: Sequence[Contender], inputs: dict[str, list[Path]], work: Path, 
             out = work / "out" / c.name.replace(" ", "_")
             shutil.rmtree(out, ignore_errors=True)
             key = "scenes" if c.kind == "batchrender" else "drawlists"
-            run = run_child(c.command(inputs[key], out, sizes), c.env, ROOT)
+            run = run_child(c.command(inputs[key], out, sizes), c.env, c.cwd)
             runs[c.name].append(summarise(c, run, out))
     return runs
 
@@ -311,12 +338,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--keep", type=Path, help="keep the work folder here (else a temp dir)")
     ap.add_argument("--wait-quiet", type=float, default=0, metavar="S",
                     help="first wait up to S seconds for the machine to be idle")
+    ap.add_argument("--baseline", metavar="REV",
+                    help="also run the batchrender rows from this git revision, paired")
+    ap.add_argument("--throughput-only", action="store_true",
+                    help="only the two throughput sections (no cold start, memory, levers)")
     a = ap.parse_args(argv)
     copies = a.copies if a.copies is not None else (1 if a.quick else 8)
     reps = a.reps or (1 if a.quick else 5)
     long_frames = a.long_frames or (300 if a.quick else 2000)
     work = a.keep or Path(tempfile.mkdtemp(prefix="batchrender-bench-"))
-    sizes = [size_str(s) for s in SIZES]
     processes.BYTECODE_ENV.update(PYTHONDONTWRITEBYTECODE="",
                                 PYTHONPYCACHEPREFIX=str(work / "pycache"))
     t_start, busy0, own0 = time.perf_counter(), busy_cpu_s(), own_cpu_s()
@@ -327,6 +357,23 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(["python -m bench.throughput", *(argv if argv is not None
                                                           else sys.argv[1:])])
     print(f"# checkout {rev or '?'}; command: {command}; copies={copies}, reps={reps}")
+    base_tree = Path(tempfile.mkdtemp(prefix="throughput-baseline-")) / "tree"
+    if a.baseline:
+        subprocess.run(["git", "worktree", "add", "--detach", "-q", str(base_tree), a.baseline],
+                       cwd=ROOT, check=True)
+    try:
+        return _run(a, work, copies, reps, long_frames, argv, t_start, busy0, own0, base_tree)
+    finally:
+        if a.baseline:
+            subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)], cwd=ROOT,
+                           check=False)
+        shutil.rmtree(base_tree.parent, ignore_errors=True)
+
+
+def _run(a: argparse.Namespace, work: Path, copies: int, reps: int, long_frames: int,
+         argv: list[str] | None, t_start: float, busy0: float, own0: float,
+         base_tree: Path) -> int:
+    sizes = [size_str(s) for s in SIZES]
     pyr = None if a.no_pyrender else ensure_pyrender_venv()
     if pyr:
         print(f"# pyrender venv: {pyr}")
@@ -352,6 +399,8 @@ def main(argv: list[str] | None = None) -> int:
     for msaa in (0, 4):
         bg = Background()
         cs = contenders(pyr is not None, bool(msaa))
+        if a.baseline:
+            cs += baseline_contenders(cs, a.baseline, base_tree)
         res = run_all(cs, workloads[msaa], work / f"run_msaa{msaa}", reps, sizes)
         title = "MSAA off" if not msaa else "4× MSAA (render.msaa: 4; pyrender's own 4×)"
         print(f"\n### Throughput, {title}, whole processes (the median of {reps} rounds)\n")
@@ -371,8 +420,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"- same frames: floor vs batchrender, {same_frames(floor_out, br_out)}")
         j2_out = outs / NO_CHECK_J2.replace(" ", "_")
         print(f"- --jobs 2 vs --jobs 1: {identical_pngs(br_out, j2_out)}")
+        if a.baseline:
+            print(f"\nThis checkout's wall time / {a.baseline}'s, paired per round:\n")
+            print(table(["batchrender row", "median (min–max)", "unchanged", ""],
+                        against_baseline(res, a.baseline)))
         print(f"- {bg.line('during this section')}")
 
+    if a.throughput_only:
+        print(f"\n# total {time.perf_counter() - t_start:.0f} s; work folder {work}")
+        if not a.keep:
+            shutil.rmtree(work, ignore_errors=True)
+        return 0
     cold = [c for c in contenders(pyr is not None, True)
             if c.name not in (PYR_ZLIB, NO_CHECK_J2, CHECKED_J2)]
     i = [f.name for f in workloads[0]["scenes"]].index(FOUR_SPHERES.name)
