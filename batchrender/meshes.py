@@ -14,11 +14,14 @@ import io
 import lzma
 import math
 import re
+import tarfile
 import threading
+import zipfile
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -295,26 +298,102 @@ def repair_normals(v: NDArray[np.float32]) -> tuple[NDArray[np.float32], list[st
 
 _COMPRESSED: dict[str, Callable[[io.BytesIO], io.BufferedIOBase]] = {
     ".gz": lambda f: gzip.GzipFile(fileobj=f), ".bz2": bz2.BZ2File, ".xz": lzma.LZMAFile}
-_ARCHIVES = (".zip", ".tar", ".tgz", ".tbz2", ".txz", ".tar.gz", ".tar.bz2", ".tar.xz")
+_TARS = {".tar": None, ".tgz": ".gz", ".tbz2": ".bz2", ".txz": ".xz", ".tar.gz": ".gz",
+         ".tar.bz2": ".bz2", ".tar.xz": ".xz"}  #: tar names → their compression
+_ARCHIVES = (".zip", *_TARS)
+#: the formats an archive's mesh may have: self-contained ones (a glTF's buffers, an OBJ's
+#: materials are separate files, and an archive member has no folder to resolve them in)
+ARCHIVE_MESHES = (".obj", ".stl", ".ply", ".off", ".glb", ".h")
+MAX_ARCHIVE_ENTRIES = 10_000
 
 
-def decompress_limited(path: Path, limit: int) -> bytes:
-    """A ``.gz``, ``.bz2`` or ``.xz`` file decompressed, counting while decompressing:
-    refused (MeshError) as soon as it expands past ``limit``, never decompressed whole."""
-    opener = _COMPRESSED[path.suffix.lower()]
+def decompress_limited(path: Path, limit: int, suffix: str | None = None) -> bytes:
+    """A ``.gz``, ``.bz2`` or ``.xz`` file (``suffix``: its compression, if not its own
+    suffix) decompressed, counting while decompressing: refused (MeshError) as soon as it
+    expands past ``limit``, never decompressed whole."""
+    opener = _COMPRESSED[suffix or path.suffix.lower()]
     raw = read_limited(path, limit)
-    chunks: list[bytes] = []
-    got = 0
     try:
         with opener(io.BytesIO(raw)) as f:
-            while chunk := f.read(min(1 << 20, limit + 1 - got)):
-                chunks.append(chunk)
-                got += len(chunk)
-                if got > limit:
-                    raise MeshError(f"decompresses to more than {limit} bytes; at most {limit}")
+            return _read_counted(f, limit, "decompresses to")
     except (OSError, EOFError, lzma.LZMAError, zlib.error) as e:
         raise MeshError(f"cannot decompress it: {e}") from None
+
+
+def _read_counted(f: IO[bytes] | io.BufferedIOBase, limit: int, what: str) -> bytes:
+    """All of ``f``, refused (MeshError: ``what`` more than ``limit`` bytes) as soon as it
+    goes past ``limit``, whatever sizes its headers claim."""
+    chunks: list[bytes] = []
+    got = 0
+    while chunk := f.read(min(1 << 20, limit + 1 - got)):
+        chunks.append(chunk)
+        got += len(chunk)
+        if got > limit:
+            raise MeshError(f"{what} more than {limit} bytes; at most {limit}")
     return b"".join(chunks)
+
+
+def _is_mesh_member(name: str) -> bool:
+    parts = name.replace("\\", "/").split("/")
+    return (name.lower().endswith(ARCHIVE_MESHES)
+            and not any((p.startswith(".") and p not in (".", "..")) or p == "__MACOSX"
+                        for p in parts))
+
+
+def _one_mesh(names: list[str]) -> str:
+    if len(names) == 1:
+        return names[0]
+    if not names:
+        raise MeshError("the archive holds no mesh file: expected one of "
+                        + ", ".join(ARCHIVE_MESHES))
+    shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+    raise MeshError(f"the archive holds {len(names)} mesh files ({shown}): expected one")
+
+
+def archive_mesh(path: Path, limit: int) -> tuple[str, bytes]:
+    """The one mesh file (:data:`ARCHIVE_MESHES`) in a ``.zip`` or tar archive, read in
+    memory (nothing is extracted to disk; links, devices and hidden files inside are not
+    meshes): its name inside and its bytes. The archive, a tar's decompressed stream and
+    the member are each counted against ``limit`` while read; at most
+    :data:`MAX_ARCHIVE_ENTRIES` entries."""
+    lower = path.name.lower()
+    if lower.endswith(".zip"):
+        raw = read_limited(path, limit)
+        if raw.count(b"PK\x01\x02") > MAX_ARCHIVE_ENTRIES:  # central directory entries
+            raise MeshError(f"more than {MAX_ARCHIVE_ENTRIES} entries; at most "
+                            f"{MAX_ARCHIVE_ENTRIES}")
+        try:
+            with zipfile.ZipFile(io.BytesIO(raw)) as zf:
+                infos = {i.filename: i for i in zf.infolist()
+                         if not i.is_dir() and _is_mesh_member(i.filename)}
+                name = _one_mesh(list(infos))
+                if infos[name].flag_bits & 0x1:
+                    raise MeshError(f"{name} inside is encrypted")
+                with zf.open(infos[name]) as f:
+                    return name, _read_counted(f, limit, f"{name} inside holds")
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, OSError,
+                EOFError, RuntimeError, ValueError, zlib.error, lzma.LZMAError) as e:
+            if isinstance(e, MeshError):
+                raise
+            raise MeshError(f"not a readable zip archive: {e}") from None
+    compression = next(c for t, c in _TARS.items() if lower.endswith(t))
+    tar = (decompress_limited(path, limit, compression) if compression
+           else read_limited(path, limit))
+    try:
+        with tarfile.open(fileobj=io.BytesIO(tar), mode="r:") as tf:
+            members: dict[str, tarfile.TarInfo] = {}
+            for n, m in enumerate(tf, start=1):
+                if n > MAX_ARCHIVE_ENTRIES:
+                    raise MeshError(f"more than {MAX_ARCHIVE_ENTRIES} entries; at most "
+                                    f"{MAX_ARCHIVE_ENTRIES}")
+                if m.isfile() and _is_mesh_member(m.name):  # regular files: no links
+                    members[m.name] = m
+            name = _one_mesh(list(members))
+            member = tf.extractfile(members[name])
+            assert member is not None  # a regular member always has data
+            return name, member.read()
+    except tarfile.TarError as e:
+        raise MeshError(f"not a readable tar archive: {e}") from None
 
 
 def load_file(path: Path, spec: FileMesh) -> MeshData:
@@ -332,9 +411,16 @@ def load_file(path: Path, spec: FileMesh) -> MeshData:
 def _load_file(path: Path, spec: FileMesh) -> MeshData:
     lower = path.name.lower()
     if lower.endswith(_ARCHIVES):
-        raise MeshError("an archive: give the mesh file itself (or compressed alone as "
-                        ".obj.gz, .obj.bz2, .obj.xz)")
-    if path.suffix.lower() == ".h":
+        member, data = archive_mesh(path, MAX_MESH_BYTES)
+        try:
+            if member.lower().endswith(".h"):
+                v, notes = parse_c_header(data.decode("utf-8", errors="replace"), member)
+            else:
+                v, notes = load_trimesh(path, data, Path(member).suffix.lower().lstrip(".")), []
+        except MeshError as e:
+            raise MeshError(f"{member} inside: {e}") from None
+        notes = [f"the mesh is {member} inside the archive", *notes]
+    elif path.suffix.lower() == ".h":
         text = read_limited(path, MAX_MESH_BYTES).decode("utf-8", errors="replace")
         v, notes = parse_c_header(text, path.name)
     elif path.suffix.lower() in _COMPRESSED:

@@ -290,3 +290,130 @@ def test_a_path_component_too_long_for_the_filesystem_is_refused_with_its_path(
 
     with pytest.raises(UnsafePath, match="cannot be opened"):
         resolve_inside(tmp_path, "x" * 300 + ".frag")
+
+
+# ---- archives: the one mesh inside, read in memory, counted ---------------------------------
+
+#: a unit cube's 12 triangles by hand (OBJ, 1-based): 8 corners, 2 triangles a face
+CUBE_OBJ = "\n".join(
+    [f"v {x} {y} {z}" for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    + ["f 1 2 4", "f 1 4 3", "f 5 7 8", "f 5 8 6", "f 1 5 6", "f 1 6 2",
+       "f 3 4 8", "f 3 8 7", "f 1 3 7", "f 1 7 5", "f 2 6 8", "f 2 8 4"]) + "\n"
+#: the positions those faces expand to, worked out from the corner numbering above
+CUBE_CORNERS = [((i >> 2) & 1, (i >> 1) & 1, i & 1) for i in range(8)]
+
+
+def cube_positions() -> np.ndarray:
+    faces = [tuple(int(k) - 1 for k in line.split()[1:])
+             for line in CUBE_OBJ.splitlines() if line.startswith("f ")]
+    return np.array([CUBE_CORNERS[i] for f in faces for i in f], dtype=np.float64)
+
+
+def make_zip(path: Path, members: dict[str, bytes | str]) -> Path:
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return path
+
+
+def make_tar(path: Path, members: dict[str, bytes | str], mode: str = "w:gz",
+             links: dict[str, str] | None = None) -> Path:
+    import io
+    import tarfile
+
+    with tarfile.open(path, mode) as tf:
+        for name, data in members.items():
+            raw = data.encode() if isinstance(data, str) else data
+            info = tarfile.TarInfo(name)
+            info.size = len(raw)
+            tf.addfile(info, io.BytesIO(raw))
+        for name, target in (links or {}).items():
+            info = tarfile.TarInfo(name)
+            info.type, info.linkname = tarfile.SYMTYPE, target
+            tf.addfile(info)
+    return path
+
+
+@pytest.mark.parametrize("kind", ["zip", "tar.gz", "tar.bz2", "tar.xz", "tar", "tgz"])
+def test_an_archive_holding_one_mesh_loads_it(tmp_path: Path, kind: str) -> None:
+    name = f"cube.{kind}"
+    members: dict[str, bytes | str] = {
+        "cube/cube.obj": CUBE_OBJ, "cube/readme.txt": "hi",
+        "__MACOSX/cube/._cube.obj": b"\0\5\26\7junk", "cube/.hidden.obj": "junk"}
+    if kind == "zip":
+        make_zip(tmp_path / name, members)
+    else:
+        mode = {"tar.gz": "w:gz", "tgz": "w:gz", "tar.bz2": "w:bz2", "tar.xz": "w:xz",
+                "tar": "w"}[kind]
+        make_tar(tmp_path / name, members, mode)
+    m = load_file(tmp_path / name, FileMesh(file=name))
+    np.testing.assert_array_equal(m.vertices[:, :3], cube_positions())
+    assert "the mesh is cube/cube.obj inside the archive" in m.notes
+
+
+def test_a_course_header_inside_an_archive(tmp_path: Path) -> None:
+    tri = "const float tri[18] = {0,0,0, 0,0,1,  1,0,0, 0,0,1,  0,1,0, 0,0,1};\n"
+    make_zip(tmp_path / "tri.zip", {"tri.h": tri})
+    m = load_file(tmp_path / "tri.zip", FileMesh(file="tri.zip"))
+    np.testing.assert_array_equal(m.vertices, np.array(
+        [[0, 0, 0, 0, 0, 1], [1, 0, 0, 0, 0, 1], [0, 1, 0, 0, 0, 1]], dtype=np.float32))
+
+
+@pytest.mark.parametrize(("members", "links", "expected"), [
+    ({"a.obj": CUBE_OBJ, "b/c.stl": b"solid x\nendsolid x\n"}, None,
+     "the archive holds 2 mesh files (a.obj, b/c.stl): expected one"),
+    ({"readme.txt": "no mesh"}, None, "the archive holds no mesh file: expected one of .obj"),
+    ({}, {"cube.obj": "/etc/passwd"}, "the archive holds no mesh file"),  # a link: not a mesh
+    ({"cube.gltf": "{}"}, None, "the archive holds no mesh file"),  # its buffers: elsewhere
+])
+def test_an_archive_without_exactly_one_mesh_is_one_message(
+        tmp_path: Path, members: dict[str, Any], links: dict[str, str] | None,
+        expected: str) -> None:
+    make_tar(tmp_path / "m.tar.gz", members, links=links)
+    with pytest.raises(MeshError) as e:
+        load_file(tmp_path / "m.tar.gz", FileMesh(file="m.tar.gz"))
+    assert str(e.value).startswith(f"m.tar.gz: {expected}"), str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_an_archive_member_is_counted_while_read(tmp_path: Path) -> None:
+    """A member that inflates past the limit is refused, whatever its header claims, after
+    reading at most limit + 1 of its bytes."""
+    make_zip(tmp_path / "bomb.zip", {"big.obj": b"v 0 0 0\n" * 100_000})
+    with pytest.raises(MeshError, match="big.obj inside holds more than 10000 bytes"):
+        meshes.archive_mesh(tmp_path / "bomb.zip", 10_000)
+    make_tar(tmp_path / "bomb.tar.gz", {"big.obj": b"v 0 0 0\n" * 100_000})
+    with pytest.raises(MeshError, match="decompresses to more than 10000 bytes"):
+        meshes.archive_mesh(tmp_path / "bomb.tar.gz", 10_000)
+
+
+def test_an_archive_of_too_many_entries_is_refused(tmp_path: Path) -> None:
+    make_zip(tmp_path / "many.zip", {f"{i}.txt": "" for i in range(meshes.MAX_ARCHIVE_ENTRIES + 1)})
+    with pytest.raises(MeshError, match="more than 10000 entries"):
+        load_file(tmp_path / "many.zip", FileMesh(file="many.zip"))
+
+
+def test_nothing_is_extracted(tmp_path: Path) -> None:
+    """A member named to escape (../) is read in memory: no file appears anywhere."""
+    folder = tmp_path / "sub"
+    folder.mkdir()
+    make_tar(folder / "up.tar", {"../../escaped.obj": CUBE_OBJ}, mode="w")
+    before = set(tmp_path.rglob("*"))
+    m = load_file(folder / "up.tar", FileMesh(file="up.tar"))
+    assert len(m.vertices) == 36
+    assert set(tmp_path.rglob("*")) == before
+
+
+@pytest.mark.gl
+def test_an_archived_mesh_renders_beside_a_good_scene(tmp_path: Path, gpu: Any) -> None:
+    make_zip(tmp_path / "cube.zip", {"cube.obj": CUBE_OBJ})
+    make_zip(tmp_path / "two.zip", {"a.obj": CUBE_OBJ, "b.obj": CUBE_OBJ})
+    ok = write(tmp_path / "zipped.json", mesh_scene("cube.zip"))
+    entry = run_beside_good(tmp_path, write(tmp_path / "two.json", mesh_scene("two.zip")))
+    assert entry["error"].count("\n") == 0
+    assert "two.json: meshes.thing: two.zip: the archive holds 2 mesh files" in entry["error"]
+    out = tmp_path / "out2"
+    assert cli.main(["-q", "--out", str(out), str(ok)]) == 0
+    assert (out / "zipped" / "64x48.png").is_file()
