@@ -382,7 +382,7 @@ def test_an_archive_member_is_counted_while_read(tmp_path: Path) -> None:
     """A member that inflates past the limit is refused, whatever its header claims, after
     reading at most limit + 1 of its bytes."""
     make_zip(tmp_path / "bomb.zip", {"big.obj": b"v 0 0 0\n" * 100_000})
-    with pytest.raises(MeshError, match="big.obj inside holds more than 10000 bytes"):
+    with pytest.raises(MeshError, match=r"big\.obj inside holds more than 10000 bytes"):
         meshes.archive_mesh(tmp_path / "bomb.zip", 10_000)
     make_tar(tmp_path / "bomb.tar.gz", {"big.obj": b"v 0 0 0\n" * 100_000})
     with pytest.raises(MeshError, match="decompresses to more than 10000 bytes"):

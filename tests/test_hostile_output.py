@@ -166,7 +166,8 @@ def test_the_disk_fills_while_a_frame_is_written(tmp_path: Path, good: Path,
             super().close()
 
     def fdopen(fd: int, *args: Any, **kwargs: Any) -> Any:
-        if os.readlink(f"/proc/self/fd/{fd}").startswith(str(out / "full" / ".64x48.png.")):
+        target = str(Path(f"/proc/self/fd/{fd}").readlink())
+        if target.startswith(str(out / "full" / ".64x48.png.")):
             return Full(fd, kwargs.get("closefd", True))
         return real(fd, *args, **kwargs)
 
