@@ -4,7 +4,7 @@ alias table, then normalised names, then roles by type)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -101,11 +101,14 @@ def _uniform_bytes(u: moderngl.Uniform) -> int:
 
 
 def build_program(ctx: moderngl.Context, spec: ProgramSpec, fragment_override: str | None,
-                  aliases: dict[str, tuple[str, ...]]) -> Program:
+                  aliases: dict[str, tuple[str, ...]],
+                  check: Callable[[ProgramSpec, Source, Source], None] | None = None
+                  ) -> Program:
     """Compile and link ``spec`` on ``ctx`` (``fragment_override``: a built-in fragment
     shader, such as ``"id.frag"``, paired with the spec's vertex shader) and bind its
     attributes and uniforms to canonical inputs by ``aliases``. A compile or link error is a
-    :class:`ShaderError` at the shader's own file and line."""
+    :class:`ShaderError` at the shader's own file and line. ``check`` (the compile-check,
+    :mod:`.compile_check`) sees the expanded sources first and may raise a ShaderError."""
     root = spec.root or spec.vertex.parent
     vs = expand(spec.vertex, spec.defines, root, stage="vertex")  # a #type file's section
     frag = shader_dir() / fragment_override if fragment_override else spec.fragment
@@ -116,6 +119,8 @@ def build_program(ctx: moderngl.Context, spec: ProgramSpec, fragment_override: s
         frag, defines = spec.fragment, (*defines, ("EXACT_ID", 1))
     fs = expand(frag, defines, shader_dir() if fragment_override else root,
                 stage="fragment")
+    if check is not None:
+        check(spec, vs, fs)
     try:
         # every program can write gl_Position to a feedback buffer (the resolution check)
         glo = ctx.program(vertex_shader=vs.text, fragment_shader=fs.text,

@@ -32,6 +32,7 @@ from ..glsl import DEFAULT_ALIASES, ProgramSpec
 from ..meshes import MeshData
 from . import context
 from .calls import DirectCalls, FeedbackCalls
+from .compile_check import CompileCheck
 from .lru import LruCache
 from .programs import Program, build_program
 
@@ -55,9 +56,11 @@ class Gpu:
 
     def __init__(self, ctx: moderngl.Context | None = None,
                  aliases: dict[str, tuple[str, ...]] | None = None,
-                 reversed_z: bool | None = None) -> None:
+                 reversed_z: bool | None = None, compile_check: bool = True) -> None:
         """``reversed_z``: None = whenever the context supports it (see the module
-        docstring); False = the standard 24-bit depth (benchmarks and tests compare)."""
+        docstring); False = the standard 24-bit depth (benchmarks and tests compare).
+        ``compile_check``: compile a program with shaders other than batchrender's own in a
+        child process first (:mod:`.compile_check`); False: straight in this process."""
         self.ctx = ctx or context.create_context()
         self.activate()  # a context passed in may not be the current one
         self.info = context.info(self.ctx)
@@ -78,6 +81,7 @@ class Gpu:
         self.depth_format = ("float32, reversed Z" if self.reversed_z
                              else "24-bit fixed point, standard")
         self.aliases = aliases or DEFAULT_ALIASES
+        self.compile_check: CompileCheck | None = CompileCheck() if compile_check else None
         #: in order of last use (least recent first), for :meth:`trim`
         self._programs: OrderedDict[tuple[ProgramSpec, str], Program | ShaderError] = (
             OrderedDict())
@@ -117,7 +121,8 @@ class Gpu:
         return hit
 
     def _build(self, spec: ProgramSpec, fragment_override: str | None) -> Program:
-        program = build_program(self.ctx, spec, fragment_override, self.aliases)
+        program = build_program(self.ctx, spec, fragment_override, self.aliases,
+                                check=self.compile_check)
         self.compiled.append(spec.label + (f" ({fragment_override})" if fragment_override else ""))
         return program
 

@@ -57,7 +57,9 @@ def main(job: Job, conn: Connection) -> None:
         from ..gl.resources import Gpu
 
         try:
-            gpu = Gpu(aliases=job.rubric.alias_table(), reversed_z=False)
+            # no compile-check: this process is the submission's own, confined, and a crash
+            # in it is already a finding of its own (runner: worker_crashed)
+            gpu = Gpu(aliases=job.rubric.alias_table(), reversed_z=False, compile_check=False)
         except ContextUnavailable as e:
             conn.send(("fatal", f"no OpenGL context: {e}"))
             return
