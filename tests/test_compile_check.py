@@ -188,3 +188,4 @@ def test_which_sources_are_builtin(tmp_path: Path) -> None:
     assert compile_check.is_builtin(own)
     assert not compile_check.is_builtin(theirs)
     assert not compile_check.is_builtin(mixed)
+

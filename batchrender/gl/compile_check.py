@@ -17,11 +17,10 @@ import select
 import signal
 import subprocess
 import sys
-import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
 
 from ..errors import ShaderError
 from ..glsl import ProgramSpec, Source, shader_dir
@@ -112,26 +111,41 @@ class CompileCheck:
 
 
 class _Child:
-    """A running child: requests on its stdin, answers on its stdout, stderr into a file."""
+    """A running child: requests on its stdin, answers on its stdout; its stderr drained by a
+    thread into memory (the last 64 KiB: a pipe, not a file, so a process that may not write
+    files, a grading worker, can run it too)."""
+
+    ERR_KEPT = 1 << 16
 
     def __init__(self, memory_mb: int) -> None:
         env = dict(os.environ)
         top = str(Path(__file__).resolve().parents[2])  # the batchrender the parent runs
         env["PYTHONPATH"] = os.pathsep.join(p for p in (top, env.get("PYTHONPATH")) if p)
-        # the child's stderr, read after it died; open as long as the child lives
-        self.err: IO[bytes] = tempfile.TemporaryFile()  # noqa: SIM115
+        env["PYTHONDONTWRITEBYTECODE"] = "1"  # it writes no file (a grading worker may not)
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "batchrender.gl.compile_child", str(memory_mb)],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.err, env=env)
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+        self.err = bytearray()
+        self.err_total = 0  #: bytes the child wrote to stderr so far (kept or not)
+        self.drain = threading.Thread(target=self._drain, daemon=True)
+        self.drain.start()
         self.checks = 0
         self.pending = b""
         counts.processes += 1
+
+    def _drain(self) -> None:
+        assert self.proc.stderr is not None
+        fd = self.proc.stderr.fileno()
+        while chunk := os.read(fd, 1 << 16):
+            self.err += chunk
+            self.err_total += len(chunk)
+            del self.err[:-self.ERR_KEPT]
 
     def ask(self, request: str, timeout_s: float) -> tuple[int | None, str] | None:
         """None: answered (passed, a compile error, no context); else the child is gone:
         (its exit status, or None when it ran out of time; its stderr since the request)."""
         assert self.proc.stdin is not None and self.proc.stdout is not None
-        err_at = os.lseek(self.err.fileno(), 0, os.SEEK_CUR)  # the child's writes so far
+        err_at = self.err_total  # the child's writes so far
         self.checks += 1
         try:
             self.proc.stdin.write(request.encode("utf-8", "surrogatepass"))
@@ -152,8 +166,10 @@ class _Child:
             self.pending = self.pending.split(b"\n", 1)[1]
             return None
         code = self.proc.wait()
-        err = os.pread(self.err.fileno(), 1 << 16, err_at).decode("utf-8", "replace")
-        return code, err
+        self.drain.join(timeout=5)
+        since = bytes(self.err[-min(len(self.err), self.err_total - err_at):]) \
+            if self.err_total > err_at else b""
+        return code, since.decode("utf-8", "replace")
 
     def close(self) -> None:
         if self.proc.stdin is not None:
@@ -163,7 +179,7 @@ class _Child:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
-        self.err.close()
+        self.drain.join(timeout=5)
 
 
 #: per process and memory limit: the running child
@@ -186,7 +202,6 @@ def _ask(memory_mb: int, timeout_s: float, request: str) -> tuple[int | None, in
     if gone is None:
         return None
     del _children[memory_mb]
-    child.err.close()
     return gone[0], before, gone[1]
 
 

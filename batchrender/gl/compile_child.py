@@ -17,6 +17,8 @@ from typing import Any
 
 #: answers besides 0 (compiled, linked and drawn), and the exit status of a MemoryError
 COMPILE_ERROR, NO_CONTEXT, OUT_OF_MEMORY = 3, 4, 5
+#: the child's CPU seconds over its life (RLIMIT_CPU)
+CPU_S = 300
 
 
 def confine(memory_mb: int) -> None:
@@ -24,6 +26,11 @@ def confine(memory_mb: int) -> None:
     rasteriser in the calling thread (a 4×4 draw needs no threads; each would map a stack)."""
     limit = memory_mb << 20
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    # CPU over its life: a child its parent left (killed mid-check) cannot spin on for ever;
+    # a live one is replaced long before (CHECKS_PER_CHILD), or a check times out first
+    hard = resource.getrlimit(resource.RLIMIT_CPU)[1]
+    cpu = CPU_S if hard == resource.RLIM_INFINITY else min(CPU_S, hard)
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu))
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     os.environ["LP_NUM_THREADS"] = "0"
 
