@@ -12,6 +12,7 @@ import argparse
 import gc
 import importlib
 import json
+import os
 import signal
 import sys
 import threading
@@ -171,6 +172,22 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     if problem:
         print(f"batchrender: {problem}", file=sys.stderr)
         return EXIT_USAGE
+    from .sandbox import driver_cache_env
+
+    cache = driver_cache_env(args.out, os.environ)  # before any context or worker is made
+    before = {k: os.environ.get(k) for k in cache}
+    os.environ.update(cache)
+    try:
+        return _render_in(args, as_program)
+    finally:  # a caller in its own process (tests) gets its environment back
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _render_in(args: argparse.Namespace, as_program: bool) -> int:
     if as_program:
         gc.disable()
     pool = None

@@ -1,10 +1,29 @@
-"""The sandbox for untrusted input: a scene reads only inside its own folder."""
+"""The sandbox for untrusted input: a scene reads only inside its own folder, and what the
+GL driver writes for it (its shader cache) stays inside the output folder."""
 
 from __future__ import annotations
 
 import os
 import stat
+from collections.abc import Mapping
 from pathlib import Path, PurePosixPath
+
+#: Mesa's on-disk shader cache, inside the output folder: nothing outside it is written,
+#: and a rerun into the same folder still starts warm. No scene's folder starts with a dot
+#: (plan.scene_names), and outdir.gather() skips folders without records
+DRIVER_CACHE = ".cache"
+#: what the user may set to choose Mesa's cache themselves (then it is left as they set it)
+_MESA_CACHE_VARS = ("MESA_SHADER_CACHE_DIR", "MESA_GLSL_CACHE_DIR",
+                    "MESA_SHADER_CACHE_DISABLE", "MESA_GLSL_CACHE_DISABLE")
+
+
+def driver_cache_env(out_dir: Path, environ: Mapping[str, str]) -> dict[str, str]:
+    """The environment that puts Mesa's shader cache in ``out_dir/.cache`` (instead of
+    ``~/.cache``), for this process and the ones it starts; nothing when ``environ``
+    already chooses where it goes or switches it off."""
+    if any(v in environ for v in _MESA_CACHE_VARS):
+        return {}
+    return {"MESA_SHADER_CACHE_DIR": str(out_dir.resolve() / DRIVER_CACHE)}
 
 
 class UnsafePath(ValueError):

@@ -11,12 +11,14 @@ import io
 import json
 import os
 import signal
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import minimal_scene
+from conftest import ROOT, minimal_scene
 
 from batchrender import cli
 
@@ -333,3 +335,49 @@ def test_sigterm_reports_what_was_rendered(tmp_path: Path, good: Path,
     _stop_after_first_frame(monkeypatch, lambda: os.kill(os.getpid(), signal.SIGTERM))
     _interrupted(tmp_path, good, capsys, 143, "SIGTERM")
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def _as_a_user(tmp_path: Path, *argv: str | Path,
+               env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    """The command in a process of its own, with a home of its own and no Mesa settings."""
+    home = tmp_path / "home"
+    home.mkdir(exist_ok=True)
+    base = {k: v for k, v in os.environ.items() if not k.startswith(("MESA_", "XDG_"))}
+    return subprocess.run([sys.executable, "-m", "batchrender", *map(str, argv)],
+                          env={**base, "HOME": str(home), **(env or {})}, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120, check=False)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_the_drivers_shader_cache_stays_inside_out(tmp_path: Path, jobs: str) -> None:
+    """Mesa's on-disk shader cache (by default ~/.cache/mesa_shader_cache) is written inside
+    --out, by the rendering processes and the compile-check's child alike; `check` on the
+    folder ignores it."""
+    shaders = tmp_path / "scenes"
+    shaders.mkdir()
+    (shaders / "my.vert").write_text((ROOT / "shaders" / "constant.vert").read_text())
+    (shaders / "my.frag").write_text("#version 330 core\nout vec4 c;\n"
+                                     "void main() { c = vec4(0.25, 0.5, 0.75, 1.0); }\n")
+    own = minimal_scene(materials={"m": {"shader": {"vertex": "my.vert",
+                                                    "fragment": "my.frag"}}})
+    files = [write(shaders / "a.json", minimal_scene()), write(shaders / "b.json", own)]
+    r = _as_a_user(tmp_path, "-q", "--jobs", jobs, "--out", "out", *files)
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "home" / ".cache").exists()
+    cached = list((tmp_path / "out" / ".cache").rglob("*"))
+    assert any(p.is_file() for p in cached), "Mesa wrote no cache at all: nothing was tested"
+    assert set(tmp_path.iterdir()) == {tmp_path / "home", tmp_path / "out", shaders}
+    c = _as_a_user(tmp_path, "check", "out")
+    assert c.returncode == 0, c.stdout + c.stderr
+    assert ".cache" not in c.stdout + c.stderr
+
+
+@pytest.mark.gl
+def test_a_users_own_mesa_cache_setting_is_kept(tmp_path: Path) -> None:
+    good = write(tmp_path / "good.json", minimal_scene())
+    r = _as_a_user(tmp_path, "-q", "--out", "out", good,
+                   env={"MESA_SHADER_CACHE_DISABLE": "true"})
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "out" / ".cache").exists()
+    assert not (tmp_path / "home" / ".cache").exists()
