@@ -348,7 +348,8 @@ def main(argv: list[str] | None = None) -> int:
     long_frames = a.long_frames or (300 if a.quick else 2000)
     work = a.keep or Path(tempfile.mkdtemp(prefix="batchrender-bench-"))
     processes.BYTECODE_ENV.update(PYTHONDONTWRITEBYTECODE="",
-                                PYTHONPYCACHEPREFIX=str(work / "pycache"))
+                                PYTHONPYCACHEPREFIX=str(work / "pycache"),
+                                MESA_SHADER_CACHE_DIR=str(work / "mesa-cache"))
     t_start, busy0, own0 = time.perf_counter(), busy_cpu_s(), own_cpu_s()
 
     print(f"# batchrender throughput ({machine_line()})")

@@ -45,8 +45,10 @@ class ChildRun:
 
 
 #: every child Python caches its bytecode as an installed package does (this sandbox sets
-#: PYTHONDONTWRITEBYTECODE=1, which would make each process compile every module afresh):
-#: the same for every contender; set by bench.throughput to a folder of its run
+#: PYTHONDONTWRITEBYTECODE=1, which would make each process compile every module afresh),
+#: and every contender's GL driver shares one warm shader cache (batchrender's own default
+#: is a cache inside its --out, which each round empties): the same for every contender;
+#: set by bench.throughput to folders of its run
 BYTECODE_ENV: dict[str, str] = {}
 
 
