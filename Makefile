@@ -41,6 +41,8 @@ bench: $(BENCH_STAMP)
 	mkdir -p $(OUT)/bench
 	$(BIN)/python -m bench.effects
 	$(BIN)/python -m bench.hard_cases
+	$(BIN)/python -m bench.exact_sphere
+	$(BIN)/python -m bench.compile_check
 	$(BIN)/python -m bench.encoders
 	$(BIN)/python -m bench.accuracy --plot $(OUT)/bench/accuracy.png --json $(OUT)/bench/accuracy.json
 	$(BIN)/python -m bench.grading

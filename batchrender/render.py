@@ -27,7 +27,7 @@ from .errors import LimitExceeded
 from .gl.binding import MV, MVP, VP
 from .gl.programs import Program
 from .gl.resources import Gpu, f32, i32
-from .glsl import ProgramSpec
+from .glsl import ProgramSpec, shader_dir
 from .resolve import SPECULAR, DrawItem, ResolvedScene
 from .sizes import MAX_PIXELS
 
@@ -184,6 +184,10 @@ class _Draw:
     normal: bytes  #: normalMatrix (float64 or float32 inverse, per precision)
     material: tuple[tuple[str, bytes], ...]
     world: tf.Mat4  #: the float64 model matrix ``model`` is made of (for MVP and MV)
+    #: an analytic sphere whose bound lies wholly beyond the near plane: its back faces are
+    #: culled (every ray meets a front face first; llvmpipe shades discarded fragments too)
+    cull_back: bool = False
+    exact: bool = False  #: an analytic sphere (its clip distances are enabled for it)
 
 
 def _product_to_gl(m: tf.Mat4) -> bytes:
@@ -213,8 +217,23 @@ def _draws(scene: ResolvedScene, camera: Camera) -> list[_Draw]:
             ("specularModel", i32(SPECULAR.get(str(m.shader), 0))),
             ("unlitMaterial", i32(int(m.shader == "constant"))),
         )
-        out.append(_Draw(it, tf.to_gl(model), tf.to_gl(tf.normal_for_gl(normal)), mat, model))
+        exact = _exact_sphere(it)
+        cull = exact and _beyond_near(it.world, scene.view, camera.near)
+        out.append(_Draw(it, tf.to_gl(model), tf.to_gl(tf.normal_for_gl(normal)), mat, model,
+                         cull, exact))
     return out
+
+
+def _exact_sphere(item: DrawItem) -> bool:
+    return item.program.fragment == shader_dir() / "sphere_exact.frag"
+
+
+def _beyond_near(world: tf.Mat4, view: tf.Mat4, near: float) -> bool:
+    """Whether all 8 corners of the unit cube under ``world`` lie beyond the near plane
+    (float64, in the world's own coordinates), with a relative margin of 1e-6."""
+    corners = np.array([[x, y, z, 1.0] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    depth = -(view @ world @ corners.T)[2]
+    return bool((depth > near * (1.0 + 1e-6)).all())
 
 
 def _float32_normal(world: tf.Mat4) -> tf.Mat3:
@@ -358,14 +377,16 @@ class SceneRenderer:
             p.flush()
             vao = gpu.vertex_array(d.item.mesh, p)
             n = len(d.item.mesh.vertices)
+            _cull(ctx, d)
             if feedback is None or buf is None or first + n > budget:
                 vao.render(moderngl.TRIANGLES)
                 if feedback is not None:
                     skipped.append(d.item.index)
-                continue
-            viewport = feedback.draw(p.glo, vao, n, buf, 16 * first)
-            draws.append(CapturedDraw(d.item.index, first, n, viewport))
-            first += n
+            else:
+                viewport = feedback.draw(p.glo, vao, n, buf, 16 * first)
+                draws.append(CapturedDraw(d.item.index, first, n, viewport))
+                first += n
+            _uncull(ctx, d)
         cap = None
         if buf is not None:
             positions = np.frombuffer(buf.read(16 * first), np.float32).reshape(-1, 4)
@@ -399,10 +420,38 @@ class SceneRenderer:
             p = self._binding(d.item.program, "id.frag").draw(d)
             p.set("objectId", i32(d.item.index + 1))
             p.flush()
+            _cull(ctx, d)
             gpu.vertex_array(d.item.mesh, p).render(moderngl.TRIANGLES)
+            _uncull(ctx, d)
         buf: NDArray[np.uint16] = gpu.scratch("id", (h, w), np.uint16)
         fbo.read_into(buf, components=1, dtype="u2", alignment=1)
         return buf
+
+
+#: GL_CLIP_DISTANCE0..7: the analytic sphere's vertex shader cuts its bound to the octagon
+#: around its outline (sphere_exact.vert); only its draws enable them
+_CLIP_DISTANCES = tuple(0x3000 + i for i in range(8))
+
+
+def _cull(ctx: moderngl.Context, d: _Draw) -> None:
+    """An analytic sphere's draw state: its clip distances on, and back faces culled when
+    it asks (a mirroring world flips the winding)."""
+    if d.exact:
+        for e in _CLIP_DISTANCES:
+            ctx.enable_direct(e)
+    if d.cull_back:
+        ctx.front_face = "cw" if d.item.mirrored else "ccw"
+        ctx.enable(moderngl.CULL_FACE)
+
+
+def _uncull(ctx: moderngl.Context, d: _Draw) -> None:
+    """Back to every draw's state: no clip distances, no culling, counter-clockwise."""
+    if d.exact:
+        for e in _CLIP_DISTANCES:
+            ctx.disable_direct(e)
+    if d.cull_back:
+        ctx.disable(moderngl.CULL_FACE)
+        ctx.front_face = "ccw"
 
 
 def _box_down(img: NDArray[np.uint8], k: int) -> NDArray[np.uint8]:

@@ -156,21 +156,38 @@ def exact_sphere_program(scene: Scene, material: Material,
                          all_effects: bool = False) -> ProgramSpec:
     """The program of a built-in material drawn on an analytic sphere (``{"builtin":
     "sphere", "exact": true}``): shaders/sphere_exact.vert + sphere_exact.frag with the
-    effects :func:`material_program` would switch on, always per fragment (the surface is
-    found per fragment, so ``shading: "vertex"`` has nothing to interpolate); constant:
-    the colour only."""
+    effects :func:`material_program` would switch on, always per fragment (a material with
+    ``shading: "vertex"`` or a custom shader is refused on it: :func:`_exact_sphere_refusal`);
+    constant: the colour only."""
     d = shader_dir()
     vert, frag = d / "sphere_exact.vert", d / "sphere_exact.frag"
+    # the per-sample outline only where MSAA is asked for (it costs even when unused)
+    msaa = (("MSAA", 1),) if scene.render.msaa > 1 else ()
     if all_effects:
-        return ProgramSpec(vert, frag, ALL_EFFECTS, d)
+        return ProgramSpec(vert, frag, (*ALL_EFFECTS, *msaa), d)
     if material.shader == "constant":
-        return ProgramSpec(vert, frag, (("CONSTANT", 1),), d)
+        return ProgramSpec(vert, frag, (("CONSTANT", 1), *msaa), d)
     defines = (
         ("LIGHTS", len(scene.lights)),
         ("ATTENUATION", int(any(li.attenuated for li in scene.lights))),
         ("SPECULAR", SPECULAR[str(material.shader)]),
+        *msaa,
     )
     return ProgramSpec(vert, frag, defines, d)
+
+
+def _exact_sphere_refusal(mesh: str, name: str, material: Material) -> str | None:
+    """Why ``material`` cannot draw the analytic sphere ``mesh``, or None: it draws with
+    batchrender's own shader (the surface is found per fragment), so a custom shader would
+    only see the bound, and ``shading: "vertex"`` has no vertices on the surface to light."""
+    what = f"the analytic sphere (meshes.{mesh}: exact true) draws with batchrender's own shader"
+    if isinstance(material.shader, CustomShader):
+        return (f"materials.{name} has a custom shader; {what}, so it takes a built-in one "
+                "(constant, lambert, phong, blinn) — or use a tessellated sphere")
+    if material.shading == "vertex":
+        return (f"materials.{name} has shading \"vertex\"; {what}, lit per fragment (it has "
+                "no vertices on the surface) — use shading \"fragment\" or a tessellated sphere")
+    return None
 
 
 def step_matrix(step: Step) -> tf.Mat4:
@@ -240,13 +257,11 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
         program = programs[node.material]
         spec = scene.meshes[node.mesh]
         if isinstance(spec, BuiltinMesh) and spec.exact:
-            if isinstance(mat.shader, CustomShader):
-                note = (f"{path}: the analytic sphere ({node.mesh!r}) with the custom shader "
-                        f"of {node.material!r} draws its bound, a cube")
-                if note not in notes:
-                    notes.append(note)
-            else:
-                program = exact_sphere_program(scene, mat, all_effects)
+            refusal = _exact_sphere_refusal(node.mesh, node.material, mat)
+            if refusal:
+                issues.append(Issue(f"{path}.material", refusal))
+                continue
+            program = exact_sphere_program(scene, mat, all_effects)
         items.append(DrawItem(index, names[-1], path, loaded[node.mesh], node.material,
                               mat, program, world, tf.normal_matrix(world)))
     if issues:

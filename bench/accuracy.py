@@ -37,6 +37,12 @@ What each setting is compared against (the reference is anti-aliased the same wa
   pixel — at the pixel centre where that surface covers the centre (the 1× reference),
   else at the sample itself — rounded to 8 bit and averaged. Inside a surface this is the
   1× reference (MSAA adds nothing there); at silhouettes it is the ideal coverage blend.
+  The exact sphere with MSAA tests each sample's own ray and shades once, at the centre's
+  hit — or, where the centre misses, at the first hit sample's (the reference: at each
+  sample), so only pixels whose centre it misses can differ from this reference.
+
+Settings: the tessellations above, and the analytic sphere (``{"builtin": "sphere",
+"exact": true}``, rows "exact"), on every scene, in both precision modes 1e5 out.
 
 The reference images are cached under ``--cache`` (default /tmp/batchrender-accuracy).
 """
@@ -132,6 +138,10 @@ def sphere(bands: int, segments: int, decimals: int | None = None) -> dict[str, 
     return d
 
 
+#: the analytic sphere (issue 14): no tessellation, the eye ray meets the quadric per fragment
+EXACT: dict[str, Any] = {"builtin": "sphere", "exact": True}
+
+
 def settings(max_samples: int) -> list[Setting]:
     course, fine = sphere(16, 32), sphere(64, 128)
     n = max_samples
@@ -150,6 +160,8 @@ def settings(max_samples: int) -> list[Setting]:
             Setting(scene, f"64×128, MSAA {n}×", fine, msaa=n),
             Setting(scene, "64×128, SSAA 2×2", fine, supersample=2),
             Setting(scene, f"128×256, MSAA {n}×", sphere(128, 256), msaa=n),
+            Setting(scene, "exact", EXACT),
+            Setting(scene, f"exact, MSAA {n}×", EXACT, msaa=n),
         ]
     far = "four spheres, 1e5 out"
     out += [
@@ -157,6 +169,8 @@ def settings(max_samples: int) -> list[Setting]:
         Setting(far, "16×32, float32", course, precision="float32"),
         Setting(far, "64×128, float64", fine),
         Setting(far, "64×128, float32", fine, precision="float32"),
+        Setting(far, "exact, float64", EXACT),
+        Setting(far, "exact, float32", EXACT, precision="float32"),
     ]
     return out
 
@@ -481,6 +495,13 @@ def main(argv: list[str] | None = None) -> int:
     f64, f32 = far["64×128, float64"], far["64×128, float32"]
     print(f"Precision, 1e5 out (64×128): float64 mean {f64.mean:.2f}, {f64.silhouette} "
           f"silhouette px; float32 mean {f32.mean:.2f}, {f32.silhouette} silhouette px.")
+    for key in bases:
+        ex = [r for r in rows if r.setting.scene == key and r.setting.mesh == EXACT]
+        base = next(r for r in rows if r.setting.scene == key)
+        print(f"Exact sphere, {key}: " + "; ".join(
+            f"{r.setting.label}: mean {r.mean:.2f}, max {r.max:.0f}, {r.silhouette} "
+            f"silhouette px, {r.ms:.1f} ms ({r.ms / base.ms:.2f}× {base.setting.label})"
+            for r in ex) + ".")
 
     title = (f"python -m bench.accuracy --size {args.size} --repeat {args.repeat} · "
              f"{gpu.info.renderer} · {machine_line()}")

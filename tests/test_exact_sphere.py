@@ -3,11 +3,14 @@ unit cube's 12 triangles) whose fragment shader intersects the eye ray with the 
 sphere, against the float64 ray-caster (tests/reference.py): within 1 level at every
 pixel both cover, and no pixel covered by one and not the other except at pixel-centre
 ties (a pixel whose reference coverage changes when every sphere is scaled by 1 ± 1e-5).
+With MSAA its outline is covered per sample: the resolved edge holds the fraction of the
+context's sample positions inside the ellipse, counted here in float64.
 """
 
 from __future__ import annotations
 
 import copy
+import ctypes
 import json
 from pathlib import Path
 from typing import Any
@@ -19,6 +22,8 @@ from reference import render_reference
 
 from batchrender import api
 from batchrender.batch import run_batch
+from batchrender.errors import SceneError
+from batchrender.gl.entry_points import gl_function
 from batchrender.gl.resources import Gpu
 from batchrender.meshes import MeshLibrary, builtin
 from batchrender.render import SceneRenderer
@@ -99,7 +104,6 @@ def test_the_bound_is_the_cube_around_the_unit_sphere() -> None:
 
 
 def test_exact_is_for_the_sphere_only() -> None:
-    from batchrender.errors import SceneError
     s = minimal_scene(meshes={"ball": {"builtin": "cube", "exact": True}})
     with pytest.raises(SceneError, match="sphere only"):
         api.load(s, None)
@@ -116,6 +120,61 @@ def test_programs_per_material() -> None:
     assert labels[0].startswith("sphere_exact.vert+sphere_exact.frag") and "SPECULAR=2" in labels[0]
     assert labels[1] == "sphere_exact.vert+sphere_exact.frag [CONSTANT=1]"
     assert labels[2].startswith("lit.vert+lit.frag")
+    assert not any("MSAA" in x for x in labels)
+    s["render"]["msaa"] = 4  # the per-sample outline only where MSAA is asked for
+    labels = [i.program.label for i in api.load(s, None).items]
+    assert "MSAA=1" in labels[0] and "MSAA=1" in labels[1] and "MSAA" not in labels[2]
+
+
+@pytest.mark.gl
+def test_back_faces_are_culled_only_beyond_the_near_plane(gpu: Any) -> None:
+    """The bound's back faces are culled when all of the cube lies beyond the near plane
+    (here: its nearest corner at depth 5 - 1 = 4 against near 3.99 and 4.01)."""
+    for near, cull in ((3.99, True), (4.01, False)):
+        s = one([], {"eye": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 60,
+                     "near": near, "far": 100})
+        ren = SceneRenderer(gpu, api.load(s, None))
+        try:
+            assert [d.cull_back for d in ren._draws] == [cull]
+        finally:
+            ren.close()
+        compare(gpu, s, 160, 120)
+
+
+def test_a_custom_shader_on_it_is_refused(tmp_path: Path) -> None:
+    """The analytic sphere draws with batchrender's own shader; a student's program would
+    only see the bound (a cube): refused, naming the object and the material."""
+    for name in ("a.vert", "a.frag"):
+        (tmp_path / name).write_text("#version 330 core\nvoid main() {}\n")
+    own = {"shader": {"vertex": "a.vert", "fragment": "a.frag"}}
+    s = minimal_scene(meshes={"ball": dict(EXACT), "mesh": {"builtin": "sphere"}},
+                      materials={"m": {"shader": "phong"}, "own": own},
+                      objects=[{"mesh": "mesh", "material": "own"},
+                               {"mesh": "ball", "material": "m"},
+                               {"mesh": "ball", "material": "own"}])
+    with pytest.raises(SceneError) as e:
+        api.load(s, tmp_path)
+    msg = str(e.value)
+    assert "\n" not in msg
+    assert "objects[2].material: materials.own has a custom shader" in msg
+    assert "meshes.ball" in msg and "batchrender's own shader" in msg
+    assert "objects[0]" not in msg and "objects[1]" not in msg  # the tessellated one draws
+    s["objects"].pop()
+    assert len(api.load(s, tmp_path).items) == 2
+
+
+def test_vertex_shading_on_it_is_refused() -> None:
+    """``shading: "vertex"`` asks for Gouraud shading, which needs vertices on the surface:
+    refused rather than silently lit per fragment."""
+    s = minimal_scene(meshes={"ball": dict(EXACT)},
+                      materials={"g": {"shader": "lambert", "shading": "vertex"}},
+                      objects=[{"name": "x", "transform": [],
+                                "children": [{"mesh": "ball", "material": "g"}]}])
+    with pytest.raises(SceneError, match=r'objects\[0\]\.children\[0\]\.material: '
+                       r'materials\.g has shading "vertex"; the analytic sphere'):
+        api.load(s, None)
+    s["meshes"]["ball"] = {"builtin": "sphere"}  # the course sphere takes it
+    assert api.load(s, None).effects.per_vertex
 
 
 # ---- against the reference --------------------------------------------------------------------
@@ -219,3 +278,72 @@ def test_the_resolution_check_passes(gpu: Any, tmp_path: Path) -> None:
     result = run_batch([f], tmp_path / "out", gpu=gpu)
     assert gpu.ctx.error == "GL_NO_ERROR"
     assert result.ok, [str(x) for r in result.scenes for x in (r.check.failures if r.check else [])]
+
+
+def far_sphere(**render: Any) -> dict[str, Any]:
+    """The sphere scaled (1, 0.3, 1), 1e5 units out, the camera and light near it."""
+    c = np.array([1e5, 2e5, -1e5])
+    return one([{"translate": c.tolist()}, {"rotate": {"angle": 30, "axis": [1, 1, 0]}},
+                {"scale": [1, 0.3, 1]}],
+               {"eye": np.add(c, [0.5, 1.0, 3.0]).tolist(), "target": c.tolist(),
+                "up": [0, 1, 0], "fov_y": 60, "near": 0.1, "far": 100},
+               [{"type": "point", "position": np.add(c, [2, 2, 3]).tolist()}], **render)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("which", ["four spheres", "wrong side", "1e5 out"])
+def test_the_targets_at_1080p(gpu: Any, which: str) -> None:
+    """Issue 14's targets at 1920x1080, in the default precision mode: within 1 level at
+    every covered pixel, no silhouette pixel away from ties."""
+    s = {"four spheres": lambda: exact(scene_dict("lecture_1_four_spheres.json")),
+         "wrong side": lambda: exact(scene_dict("lecture_2_wrong_side.json")),
+         "1e5 out": far_sphere}[which]()
+    c = compare(gpu, s, 1920, 1080)
+    assert c["covered"] > 80_000
+
+
+def sample_positions(gpu: Any, samples: int) -> list[tuple[float, float]]:
+    """The context's MSAA sample positions in a pixel (x right, y up), asked of GL."""
+    gpu.activate()
+    get = gl_function("glGetMultisamplefv", ctypes.c_uint, ctypes.c_uint,
+                      ctypes.POINTER(ctypes.c_float))
+    gpu.framebuffer("color", 8, 8, samples).use()
+    pos = (ctypes.c_float * 2)()
+    out = []
+    for i in range(samples):
+        get(0x8E50, i, pos)  # GL_SAMPLE_POSITION
+        out.append((float(pos[0]), float(pos[1])))
+    return out
+
+
+@pytest.mark.gl
+def test_the_msaa_edge_is_covered_per_sample(gpu: Any) -> None:
+    """A white ellipsoid on black with MSAA 4: every pixel holds 255 · k / 4, k the number
+    of sample positions whose eye ray meets the ellipsoid (float64, here)."""
+    if gpu.info.max_samples < 4:
+        pytest.skip("needs 4x MSAA")
+    w, h = 64, 48
+    centre, axes, eye = np.array([0.1, 0.05, 0.0]), np.array([1.3, 0.7, 1.0]), np.array([0, 0, 5.0])
+    s = one([{"translate": centre.tolist()}, {"scale": axes.tolist()}],
+            {"eye": eye.tolist(), "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 60,
+             "near": 0.1, "far": 100}, shader="constant", msaa=4, background=[0, 0, 0])
+    s["materials"]["m"]["color"] = [1, 1, 1]
+    rgb, _ = render(gpu, s, w, h)
+    assert gpu.ctx.error == "GL_NO_ERROR"
+    positions = sample_positions(gpu, 4)
+    assert len(set(positions)) == 4
+    t = np.tan(np.radians(30))
+    inside = np.zeros((h, w), int)
+    o = (eye - centre) / axes  # the ray in the ellipsoid's unit-sphere space
+    for sx, sy in positions:
+        x = (2 * (np.arange(w) + sx) / w - 1) * t * w / h
+        y = (2 * (np.arange(h)[::-1] + sy) / h - 1) * t  # rows top first; GL's y is up
+        d = np.stack(np.broadcast_arrays(x[None, :], y[:, None], -1.0), axis=-1) / axes
+        a, b, c = (d * d).sum(-1), d @ o, o @ o - 1
+        inside += b * b - a * c > 0
+    edge = (inside > 0) & (inside < 4)
+    assert {1, 2, 3} <= set(inside[edge].tolist())  # the edge has every partial coverage
+    assert edge.sum() > 30
+    err = np.abs(rgb[..., 0].astype(float) - 255 * inside / 4)
+    assert err.max() <= 1, f"{int((err > 1).sum())} pixels off the sample fraction"
+    assert (rgb[..., 0][edge] % 255 != 0).all()  # intermediate, not per pixel
