@@ -5,6 +5,7 @@ term uniforms. Expectations are the coefficients written into each shader."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 from typing import Any
@@ -141,5 +142,8 @@ def test_a_rubric_can_make_a_written_in_coefficient_cost_points(tmp_path: Path,
     (amb,) = by["phong_ambient"]["findings"]
     assert amb["code"] == "deviation" and "grey" in amb["message"]
     (spec,) = by["phong_specular"]["findings"]
-    assert spec["code"] == "deviation" and "shininess is 31.8" in spec["message"]
+    assert spec["code"] == "deviation"
+    # the template writes h = 32: the message gives the fitted h, within the fit's 5 %
+    h = float(re.search(r"shininess is ([0-9.]+)", spec["message"])[1])  # type: ignore[index]
+    assert abs(h - 32) <= 0.05 * 32, spec["message"]
     assert by["phong_diffuse"]["status"] == "pass"

@@ -3,7 +3,8 @@
 A shader with its coefficients written in (``vec3(0.1)`` ambient, specular strength 1,
 ``shininess`` 32 as a literal, the object colour itself) exposes no term uniforms, so its
 terms cannot be switched on one at a time. Instead its image is *fitted*, per channel and
-over the pixels its bodies cover, as
+over the pixels of its bodies that some light reaches (:func:`fit` says why not the unlit
+ones), as
 
     student_c(p) ≈ k_c + d_c · D_c(p) + s_c · S(p)^h
 
@@ -116,9 +117,17 @@ def fit(student: NDArray[np.uint8], covered: NDArray[np.bool_],
     """Fit ``student : (H, W, 3) uint8`` over ``covered`` with the reference's float
     ``diffuse : (H, W, 3)`` (its diffuse term at strength 1, 0–1) and ``specular_base :
     (H, W)`` (the specular base where the light falls, 0–1). Saturated student pixels are
-    left out (the store clamped them)."""
+    left out (the store clamped them), and so are the pixels no light reaches when any is
+    lit: there the image is one constant, rounded to a level once for all of them (0.1 is
+    25.5 levels, stored as 26), an error that does not average out and, over most of the
+    pixels, would pull the ambient and through it the diffuse and the specular; where the
+    light falls the rounding varies from pixel to pixel and averages out. The residual
+    covers every covered pixel, the unlit ones included."""
     st = student.astype(np.float64)
     mask = covered & (st.max(axis=2) < SATURATED)
+    reached = (diffuse.max(axis=2) > 0.0) | (specular_base > 0.0)
+    if (mask & reached).any():
+        mask &= reached
     idx = np.flatnonzero(mask)
     y = st.reshape(-1, 3)[idx] / 255.0
     dif = diffuse.reshape(-1, 3)[idx].astype(np.float64)

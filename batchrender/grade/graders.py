@@ -558,13 +558,19 @@ def _judge_fit(ctx: Context, sub: Submission, item: MatchItem, body: Body, term:
     student = probes.render_probe(ctx.gpu, ctx.meshes, data, sub.base, item.size)
     bases = ctx.bases(item.probe, item.reference, item.size, uniform)
     f = fit.fit(student.rgb, student.covered, bases.diffuse, bases.specular)
+    bad, n = _unexplained(f, student, bases, term, item.tolerance.pixel)
+    return _Judged(f, student, bases, bad, n, int(bad.sum()) / n if n else 0.0)
+
+
+def _unexplained(f: fit.Fit, student: probes.Shot, bases: probes.Bases, term: str,
+                 pixel: int) -> tuple[NDArray[np.bool_], int]:
+    """Where ``term`` shows and the fit misses it by more than ``pixel`` levels, and how
+    many pixels ``term`` shows on."""
     shows = {"ambient": bases.unlit & student.covered,
              "diffuse": student.covered & (bases.diffuse.max(axis=2) > 1.0 / 255.0),
              "specular": student.covered
              & (np.clip(bases.specular, 0, 1) ** max(f.shininess, 1.0) > 16.0 / 255.0)}[term]
-    bad = shows & (np.abs(f.residual).max(axis=2) > item.tolerance.pixel)
-    n = int(shows.sum())
-    return _Judged(f, student, bases, bad, n, int(bad.sum()) / n if n else 0.0)
+    return shows & (np.abs(f.residual).max(axis=2) > pixel), int(shows.sum())
 
 
 def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
@@ -585,6 +591,15 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
     uniform_ok: bool | None = None
     if term != "ambient" and has_scales and not j.ok(tol.budget):
         uniform_ok = _judge_fit(ctx, sub, item, body, term, uniform=True).ok(tol.budget)
+    # a highlight that is off only under the non-uniform scale while the same render's
+    # diffuse is explained: the normals point right, only their interpolation between
+    # vertices differs (normalised in the vertex shader too, as many templates do), which
+    # a sharp highlight magnifies; mat3(modelMatrix) skews the diffuse as well
+    interpolation = False
+    if term == "specular" and uniform_ok:
+        dbad, dn = _unexplained(j.fit, j.student, j.bases, "diffuse", tol.pixel)
+        interpolation = dn > 0 and int(dbad.sum()) / dn <= tol.budget
+    judged_ok = j.ok(tol.budget) or interpolation
     f, colour = j.fit, j.bases.colour
     coefficient = {"ambient": f.ambient, "diffuse": f.diffuse, "specular": f.specular}[term]
     model = f.as_dict(colour)
@@ -592,6 +607,8 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
     r.measures = {"fitted": model, "term": term, "term_pixels": j.shows,
                   "unexplained_pixels": n_bad, "unexplained_fraction": j.fraction,
                   "tolerance": tol.model_dump()}
+    if interpolation:
+        r.measures["normal_interpolation"] = True
     r.images = {"submission": j.student.rgb, "model": _model_image(j.student.rgb, f),
                 "residual": probes.residual_image(f.residual, j.bad)}
     labels = list(r.images)
@@ -606,7 +623,7 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
             f"no {term} term in {body.fragment}: the fitted model ({model['model']}) has none "
             "(its coefficients are written into the shader, so its image was fitted)",
             {"fitted": model, "agrees_with_uniform_scale": uniform_ok}, labels))
-    elif not j.ok(tol.budget):
+    elif not judged_ok:
         where, why = body.fragment, ""
         if uniform_ok:
             where = f"{body.vertex} (or {body.fragment})"
@@ -622,7 +639,7 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
             f"{tol.budget:.2%}; red in the residual){why}",
             {"fitted": model, "where": probes.region(j.bad),
              "agrees_with_uniform_scale": uniform_ok}, labels))
-    _verdict(r, present and j.ok(tol.budget) and not missing and not deviations)
+    _verdict(r, present and judged_ok and not missing and not deviations)
     return r
 
 
