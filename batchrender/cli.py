@@ -175,6 +175,11 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     from .sandbox import driver_cache_env
 
     cache = driver_cache_env(args.out, os.environ)  # before any context or worker is made
+    for folder in cache.values():  # Mesa makes only the last folder, and says so on stderr
+        try:
+            Path(folder).mkdir(parents=True, exist_ok=True)
+        except OSError:
+            cache = {"MESA_SHADER_CACHE_DISABLE": "true"}
     before = {k: os.environ.get(k) for k in cache}
     os.environ.update(cache)
     try:

@@ -30,6 +30,7 @@ from .sandbox import read_limited
 from .scene import BuiltinMesh, FileMesh
 
 MAX_TRIANGLES = 4_000_000
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 MAX_MESH_BYTES = 256 * 1024 * 1024
 
 
@@ -242,10 +243,14 @@ def load_trimesh(path: Path, data: bytes | None = None,
     """
     import trimesh  # heavy import: only when a file mesh needs it
 
+    if data is None and path.suffix.lower() == ".obj":  # bytes: scanned, and no mtllib read
+        data, file_type = read_limited(path, MAX_MESH_BYTES), "obj"
+    if data is not None and file_type == "obj":
+        _check_obj_indices(data)
     try:
         if data is None:
             m = trimesh.load(str(path), force="mesh", process=False)
-        else:  # decompressed here, within the limit
+        else:  # decompressed or read here, within the limit
             m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False)
     except Exception as e:  # trimesh raises many kinds; all mean "unusable file"
         why = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
@@ -256,13 +261,35 @@ def load_trimesh(path: Path, data: bytes | None = None,
         raise MeshError(f"{len(m.faces)} triangles; at most {MAX_TRIANGLES}")
     faces = np.asarray(m.faces, dtype=np.int64)
     verts = np.asarray(m.vertices, dtype=np.float64)
+    out_of_range = ~(np.abs(verts) <= FLOAT32_MAX).all(axis=1)  # NaN too
+    if out_of_range.any():
+        i = int(np.flatnonzero(out_of_range)[0])
+        raise MeshError(f"vertex {i + 1} is ({', '.join(f'{c:g}' for c in verts[i])}): "
+                        "expected finite coordinates within float32's range (±3.4e38)")
     if faces.min() < 0 or faces.max() >= len(verts):
         bad = int(faces.max() if faces.max() >= len(verts) else faces.min())
         raise MeshError(f"face index {bad} is out of range: expected 0 to {len(verts) - 1} "
                         f"(the file has {len(verts)} vertices)")
-    nrm = smooth_normals(verts, faces)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge coordinates: refused later
+        nrm = smooth_normals(verts, faces)
     return np.concatenate([verts[faces].reshape(-1, 3), nrm[faces].reshape(-1, 3)],
                           axis=1).astype(np.float32)
+
+
+#: an OBJ face line: ``f`` and its vertex references (``v``, ``v/vt``, ``v//vn``, ``v/vt/vn``)
+_OBJ_FACE = re.compile(rb"^[ \t]*f[ \t]+([^\r\n]*)", re.MULTILINE)
+_OBJ_ZERO = re.compile(rb"(?:^|[\s/])[-+]?0+(?=$|[\s/])")
+
+
+def _check_obj_indices(data: bytes) -> None:
+    """Refuse an OBJ face that references index 0: OBJ counts from 1 (negative indices count
+    back from the last vertex), so 0 names no vertex, but trimesh takes it as −1, the last
+    one, and draws a wrong triangle without a word."""
+    for m in _OBJ_FACE.finditer(data):
+        if _OBJ_ZERO.search(m.group(1).split(b"#", 1)[0]):
+            line = data.count(b"\n", 0, m.start()) + 1
+            raise MeshError(f"line {line}: face index 0: OBJ indices count from 1 (or back "
+                            "from -1)")
 
 
 def smooth_normals(verts: NDArray[np.float64], faces: NDArray[np.int64]) -> NDArray[np.float64]:

@@ -55,6 +55,9 @@ def atomic_write(path: Path, data: bytes) -> None:
             break
         except FileExistsError:  # pragma: no cover - 2⁴⁸ names
             continue
+        except OSError as e:  # the file asked for, not the temp file's made-up name
+            e.filename, e.filename2 = str(path), None
+            raise
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)  # new and empty: nobody else can hold it
         with os.fdopen(fd, "wb", closefd=False) as f:
@@ -62,8 +65,8 @@ def atomic_write(path: Path, data: bytes) -> None:
         tmp.replace(path)
     except BaseException as e:
         tmp.unlink(missing_ok=True)
-        if isinstance(e, OSError) and e.errno and e.filename is None:  # say which file
-            e.filename = str(path)
+        if isinstance(e, OSError) and e.errno:  # the file asked for, not the temp file
+            e.filename, e.filename2 = str(path), None
         raise
     finally:
         os.close(fd)  # releases the lock, after the rename

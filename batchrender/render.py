@@ -389,7 +389,9 @@ class SceneRenderer:
             _uncull(ctx, d)
         cap = None
         if buf is not None:
-            positions = np.frombuffer(buf.read(16 * first), np.float32).reshape(-1, 4)
+            # nothing captured (no body, or all beyond the budget): mapping 0 bytes fails
+            data = buf.read(16 * first) if first else b""
+            positions = np.frombuffer(data, np.float32).reshape(-1, 4)
             cap = Capture(positions, tuple(draws), w, h, tuple(skipped))
         if self.samples:
             resolved = gpu.framebuffer(kind, w, h, 0)

@@ -36,6 +36,11 @@ def check_relative(rel: str) -> PurePosixPath:
         raise UnsafePath("must be a non-empty relative path")
     if "\\" in rel:
         raise UnsafePath("use forward slashes")
+    try:
+        rel.encode("utf-8")
+    except UnicodeEncodeError:  # a lone surrogate (JSON's \ud800): names no file
+        raise UnsafePath("must be valid Unicode (it holds a lone surrogate, such as "
+                         "\\ud800, which names no file)") from None
     p = PurePosixPath(rel)
     if p.is_absolute() or (len(rel) > 1 and rel[1] == ":"):
         raise UnsafePath("must be relative to the scene's folder, not absolute")

@@ -43,8 +43,9 @@ def table(scenes: Sequence[SceneRecord]) -> str:
 
 
 LEGEND = ("✓ rendered, checks passed · ✗ failed: the measure furthest out of tolerance "
-          "(+ how many more) · – not rendered at this size (stopped: the run was interrupted "
-          "first)")
+          "(+ how many more) · – not rendered at this size")
+#: added to the legend when some frame was not rendered because the run was stopped
+STOPPED = " (stopped: the run was interrupted first)"
 
 
 def summary_lines(scenes: Sequence[SceneRecord], *, limit: int = 20,
@@ -71,4 +72,5 @@ def summary_lines(scenes: Sequence[SceneRecord], *, limit: int = 20,
         lines.append("checks: nothing to check (no scene rendered)")
     else:
         lines.append("checks: off (--no-check)")
-    return [*lines, LEGEND, table(scenes)]
+    stopped = any(f.status == INTERRUPTED for rec in scenes for f in rec.frames)
+    return [*lines, LEGEND + (STOPPED if stopped else ""), table(scenes)]

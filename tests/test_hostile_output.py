@@ -17,6 +17,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from conftest import ROOT, minimal_scene
 
@@ -364,6 +365,7 @@ def test_the_drivers_shader_cache_stays_inside_out(tmp_path: Path, jobs: str) ->
     files = [write(shaders / "a.json", minimal_scene()), write(shaders / "b.json", own)]
     r = _as_a_user(tmp_path, "-q", "--jobs", jobs, "--out", "out", *files)
     assert r.returncode == 0, r.stderr
+    assert r.stderr == ""  # Mesa says when it cannot make the folder (out/ did not exist)
     assert not (tmp_path / "home" / ".cache").exists()
     cached = list((tmp_path / "out" / ".cache").rglob("*"))
     assert any(p.is_file() for p in cached), "Mesa wrote no cache at all: nothing was tested"
@@ -381,3 +383,20 @@ def test_a_users_own_mesa_cache_setting_is_kept(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     assert not (tmp_path / "out" / ".cache").exists()
     assert not (tmp_path / "home" / ".cache").exists()
+
+
+@pytest.mark.gl
+def test_a_scene_with_nothing_to_draw_renders_its_background(
+        tmp_path: Path, good: Path, capsys: pytest.CaptureFixture[str], gpu: Any) -> None:
+    """Only an empty group: no vertex to capture (mapping 0 bytes of the capture buffer
+    failed as an internal error); the frame is the background and the check has nothing."""
+    bare = write(tmp_path / "scenes" / "bare.json",
+                 minimal_scene(objects=[{"name": "g", "children": []}]))
+    code, outp, err = run(capsys, "--out", tmp_path / "out", good, bare)
+    assert code == 0, outp + err
+    by = assert_good_written(tmp_path / "out")
+    assert by["bare"]["status"] == "ok" and by["bare"]["check"]["status"] == "vacuous"
+    from PIL import Image
+
+    img = np.asarray(Image.open(tmp_path / "out" / "bare" / "64x48.png"))
+    assert (img == img[0, 0]).all()  # one colour: the background

@@ -450,3 +450,62 @@ def test_library_caches_failures(tmp_path: Path) -> None:
         lib.get(FileMesh(file="bad.h"), f)
     assert again.value is first.value and lib.loads == 1
     assert str(first.value) == "bad.h: a[2] is 'nope', not a float literal"
+
+
+# ---- OBJ files as people have them: 1-based indices, huge or non-finite coordinates --------
+
+TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+
+
+@pytest.mark.parametrize(("faces", "line"), [
+    ("f 0 1 2\n", 4), ("f 1 2 3\nf 1/0/1 2/1/1 3/1/1\n", 5), ("f 1//0 2//1 3//1\n", 4),
+    ("\n\n  f 3 2 0\n", 6)])
+def test_an_obj_face_index_0_is_refused_with_its_line(tmp_path: Path, faces: str,
+                                                      line: int) -> None:
+    (tmp_path / "t.obj").write_text(TRI + faces)
+    with pytest.raises(MeshError) as e:
+        load_file(tmp_path / "t.obj", FileMesh(file="t.obj"))
+    assert str(e.value) == (f"t.obj: line {line}: face index 0: OBJ indices count from 1 (or "
+                            "back from -1)")
+
+
+@pytest.mark.parametrize("faces", ["f 1 2 3\n", "f -3 -2 -1\n", "f 1/1/1 2/2/2 3/3/3\n",
+                                   "f 1//10 2//20 3//30\n"])
+def test_obj_faces_by_the_book_load(tmp_path: Path, faces: str) -> None:
+    (tmp_path / "t.obj").write_text(TRI + "vt 0 0\nvn 0 0 1\n" + faces)
+    m = load_file(tmp_path / "t.obj", FileMesh(file="t.obj"))
+    np.testing.assert_array_equal(m.vertices[:, :3], [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+
+
+@pytest.mark.parametrize(("value", "shown"), [("inf", "inf"), ("nan", "nan"), ("1e39", "1e+39"),
+                                              ("-1e308", "-1e+308")])
+def test_an_obj_vertex_outside_float32_is_one_message_and_no_warning(
+        tmp_path: Path, value: str, shown: str, recwarn: pytest.WarningsRecorder) -> None:
+    (tmp_path / "t.obj").write_text(f"v 0 0 0\nv 1 0 0\nv 0 {value} 0\nf 1 2 3\n")
+    with pytest.raises(MeshError) as e:
+        load_file(tmp_path / "t.obj", FileMesh(file="t.obj"))
+    assert str(e.value) == (f"t.obj: vertex 3 is (0, {shown}, 0): expected finite coordinates "
+                            "within float32's range (±3.4e38)")
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_an_obj_mtllib_is_not_read(tmp_path: Path) -> None:
+    """The OBJ is parsed from its bytes: its mtllib (here outside the folder) is never
+    opened."""
+    (tmp_path / "sub").mkdir()
+    secret = tmp_path / "secret.mtl"
+    secret.write_text("newmtl x\n")
+    (tmp_path / "sub" / "t.obj").write_text("mtllib ../secret.mtl\nusemtl x\n" + TRI + "f 1 2 3\n")
+
+    def age() -> int:  # atime set before mtime: relatime updates it at the next read
+        old = secret.stat().st_mtime_ns - 10**9
+        os.utime(secret, ns=(old, secret.stat().st_mtime_ns))
+        return old
+
+    old = age()
+    secret.read_bytes()
+    if secret.stat().st_atime_ns == old:
+        pytest.skip("this filesystem does not record reads (noatime)")
+    old = age()
+    load_file(tmp_path / "sub" / "t.obj", FileMesh(file="t.obj"))
+    assert secret.stat().st_atime_ns == old

@@ -328,3 +328,18 @@ def test_an_empty_unlocked_temp_is_left(tmp_path: Path) -> None:
     fresh.touch()
     assert output.remove_stale_temps(tmp_path) == []
     assert fresh.exists()
+
+
+@pytest.mark.parametrize("where", ["proc", "folder"])
+def test_a_failed_write_names_the_file_asked_for_not_its_temp(tmp_path: Path,
+                                                              where: str) -> None:
+    """/proc/self refuses new files (the temp file's open fails); a folder in the way
+    refuses the rename: either way the error names the target."""
+    target = Path("/proc/self/j.xml") if where == "proc" else tmp_path / "x.png"
+    if where == "folder":
+        target.mkdir()
+    with pytest.raises(OSError) as e:
+        output.atomic_write(target, b"data")
+    assert e.value.filename == str(target) and e.value.filename2 is None
+    assert output.write_error(e.value).startswith(f"{target}: ")
+    assert ".tmp" not in output.write_error(e.value)

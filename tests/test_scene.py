@@ -330,6 +330,12 @@ CASES: list[tuple[str, Mutate, str]] = [
      "meshes.ball.file: must stay inside the scene's folder (no '..')"),
     ("mesh-file-empty", _mesh({"file": ""}),
      "meshes.ball.file: must be a non-empty relative path"),
+    ("mesh-file-lone-surrogate", _mesh({"file": "a\ud800b.obj"}),  # JSON can say "\ud800"
+     "meshes.ball.file: must be valid Unicode (it holds a lone surrogate, such as \\ud800, "
+     "which names no file)"),
+    ("shader-file-lone-surrogate", _material(shader={"vertex": "a.vert", "fragment": "\udfff"}),
+     "materials.m.shader.fragment: must be valid Unicode (it holds a lone surrogate, such as "
+     "\\ud800, which names no file)"),
     ("mesh-named-like-tag", lambda d: d["meshes"].update(builtin={"builtin": "cube", "bands": 0}),
      "meshes.builtin.bands: must be ≥ 2, got 0"),
 ]
