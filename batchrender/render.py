@@ -29,7 +29,7 @@ from .gl.programs import Program
 from .gl.resources import Gpu, f32, i32
 from .glsl import ProgramSpec, shader_dir
 from .resolve import SPECULAR, DrawItem, ResolvedScene
-from .sizes import MAX_PIXELS
+from .sizes import side_too_big, size_text, supersampled_too_big
 
 
 @dataclass
@@ -306,13 +306,13 @@ class SceneRenderer:
         above ``GL_MAX_RENDERBUFFER_SIZE`` / ``GL_MAX_VIEWPORT_DIMS``) or, after
         supersampling, more than ``MAX_PIXELS`` pixels."""
         k = self.supersample
-        limit = self.gpu.info.max_size
-        what = f"{width}x{height}" + (f" × supersample {k}" if k > 1 else "")
-        if width * k > limit or height * k > limit:
-            raise LimitExceeded(f"{what} exceeds this context's maximum frame side of {limit}")
-        if width * k * height * k > MAX_PIXELS:
-            raise LimitExceeded(f"{what} is {width * k * height * k} pixels; at most "
-                                f"{MAX_PIXELS} a frame")
+        why = (side_too_big(width, height, k, self.gpu.info.max_size)
+               or supersampled_too_big(width, height, k))
+        if why:  # named by the scene's size it is, else the size came from --size
+            sizes = self.scene.scene.render.sizes
+            size = size_text(width, height)
+            at = f"render.sizes[{sizes.index(size)}]" if size in sizes else "--size"
+            raise LimitExceeded(f"{self.scene.file}: {at}: {why}")
 
     def render(self, width: int, height: int, *, ids: bool = False, rgb: bool = False,
                capture: bool = False) -> Frame:

@@ -123,6 +123,15 @@ def _positions_digest(mesh: MeshData) -> bytes:
     return hit
 
 
+class ShaderFileError(UnsafePath):
+    """A custom shader's file that cannot be used: which stage (its key in the material's
+    ``shader``) and why, the file named."""
+
+    def __init__(self, stage: str, message: str) -> None:
+        super().__init__(message)
+        self.stage = stage
+
+
 def material_program(scene: Scene, material: Material, base_dir: Path,
                      all_effects: bool = False) -> ProgramSpec:
     """The program a material needs, with only the effects this scene uses switched on.
@@ -135,8 +144,13 @@ def material_program(scene: Scene, material: Material, base_dir: Path,
     """
     sh = material.shader
     if isinstance(sh, CustomShader):
-        return ProgramSpec(resolve_inside(base_dir, sh.vertex),
-                           resolve_inside(base_dir, sh.fragment), (), base_dir.resolve())
+        files = []
+        for stage, rel in (("vertex", sh.vertex), ("fragment", sh.fragment)):
+            try:
+                files.append(resolve_inside(base_dir, rel))
+            except UnsafePath as e:  # which stage and which file
+                raise ShaderFileError(stage, f"{rel!r}: {e}") from None
+        return ProgramSpec(files[0], files[1], (), base_dir.resolve())
     d = shader_dir()
     if all_effects:
         return ProgramSpec(d / "lit.vert", d / "lit.frag",
@@ -233,8 +247,8 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
     for key, mat in scene.materials.items():
         try:
             programs[key] = material_program(scene, mat, base, all_effects)
-        except UnsafePath as e:
-            issues.append(Issue(f"materials.{key}.shader", str(e)))
+        except ShaderFileError as e:
+            issues.append(Issue(f"materials.{key}.shader.{e.stage}", str(e)))
     try:
         view, fallback = tf.look_at(scene.camera.eye, scene.camera.target, scene.camera.up)
     except ValueError as e:

@@ -30,8 +30,17 @@ from pydantic_core import PydanticCustomError
 
 from .errors import Issue, SceneError, json_path
 from .sandbox import UnsafePath, check_relative, read_limited
-from .sizes import SIZE_PATTERN, parse_size
-from .validation import MISSING, Model, dedupe, explained, jsonable, strict_json, unknown_key
+from .sizes import SIZE_PATTERN, parse_size, supersampled_too_big
+from .validation import (
+    MISSING,
+    JSONTooDeep,
+    Model,
+    dedupe,
+    explained,
+    jsonable,
+    strict_json,
+    unknown_key,
+)
 
 # ---- limits: anything beyond these is refused at validation, with its path -----------------
 MAX_COORD = 1e9  #: |coordinate| in world units; keeps every product of matrices finite
@@ -513,7 +522,7 @@ def validate_scene(data: Any, file: str = "<scene>") -> Scene:
                 continue
             issues.append(_short_array(loc, data) or Issue(json_path(loc), _describe(err)))
         raise SceneError(file, explained(dedupe(issues), meant)) from None
-    issues = list(_cross_references(scene))
+    issues = [*_cross_references(scene), *_frame_limits(scene.render)]
     if issues:
         raise SceneError(file, issues)
     return scene
@@ -573,10 +582,32 @@ def _cross_references(scene: Scene) -> Iterator[Issue]:
             names[node.name] = path
 
 
+def _frame_limits(render: Render) -> Iterator[Issue]:
+    """Each size whose supersampled frame passes the pixel limit (known without a context;
+    a side beyond the context's own limit is refused when rendering)."""
+    k = render.supersample
+    for i, (w, h) in enumerate(render.size_tuples):
+        why = supersampled_too_big(w, h, k)
+        if why:
+            yield Issue(f"render.sizes[{i}]", why)
+
+
 def _unknown(kind: str, name: str, known: dict[str, Any]) -> str:
     close = difflib.get_close_matches(name, list(known), n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     return f"unknown {kind} {name!r}{hint}; defined: {', '.join(sorted(known)) or 'none'}"
+
+
+def _node_too_deep(loc: tuple[int | str, ...]) -> str | None:
+    """The JSON path of the node MAX_DEPTH levels down ``loc`` when ``loc`` runs down
+    ``objects[i].children[j]…`` that far, else None."""
+    chain = loc[:2 + 2 * MAX_DEPTH]
+    keys, indices = chain[0::2], chain[1::2]
+    if (len(chain) == 2 + 2 * MAX_DEPTH and keys[0] == "objects"
+            and all(k == "children" for k in keys[1:])
+            and all(isinstance(i, int) for i in indices)):
+        return json_path(chain)
+    return None
 
 
 def parse_scene(text: str | bytes, file: str = "<scene>") -> Scene:
@@ -584,6 +615,13 @@ def parse_scene(text: str | bytes, file: str = "<scene>") -> Scene:
     duplicate keys, which Python's json module would otherwise accept."""
     try:
         data, bad = strict_json(text)
+    except JSONTooDeep as e:  # before json recurses: the first node too deep, else where
+        node = _node_too_deep(e.loc)
+        if node:
+            raise SceneError(file, [Issue(node, f"objects nest at most {MAX_DEPTH} deep")]) \
+                from None
+        raise SceneError(file, [Issue(e.path, f"line {e.lineno}, column {e.colno}: JSON nested "
+                                      f"more than {e.limit} deep; at most {e.limit}")]) from None
     except json.JSONDecodeError as e:
         raise SceneError(file, f"line {e.lineno}, column {e.colno}: invalid JSON: {e.msg}") \
             from None

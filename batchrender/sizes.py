@@ -34,6 +34,28 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _times(width: int, height: int, k: int) -> str:
+    return f"{width}x{height}" + (f" × render.supersample {k} is {width * k}x{height * k}"
+                                  if k > 1 else "")
+
+
+def supersampled_too_big(width: int, height: int, k: int) -> str | None:
+    """Why ``width``x``height`` supersampled ``k`` times per axis passes :data:`MAX_PIXELS`
+    (what was expected), or None when it does not."""
+    if width * k * height * k <= MAX_PIXELS:
+        return None
+    return (f"{_times(width, height, k)}, {width * k * height * k} pixels; at most "
+            f"{MAX_PIXELS} pixels a frame")
+
+
+def side_too_big(width: int, height: int, k: int, limit: int) -> str | None:
+    """Why a side of ``width``x``height`` supersampled ``k`` times passes a context's
+    ``limit``, or None when neither does."""
+    if width * k <= limit and height * k <= limit:
+        return None
+    return f"{_times(width, height, k)}; this context's maximum frame side is {limit}"
+
+
 def size_text(width: int, height: int) -> str:
     """``(640, 480)`` → ``"640x480"``."""
     return f"{width}x{height}"

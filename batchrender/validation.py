@@ -3,10 +3,11 @@ worded as ``json.path: what was expected``.
 
 :func:`strict_json` refuses what Python's json module would accept and a scene must not
 hold: duplicate keys, ``NaN``, ``Infinity``, numbers that overflow a double and huge
-integers — each named
-by its JSON path. :class:`Model` is the base of every validated document (unknown keys
-refused with a suggestion, models frozen); :func:`unknown_key` and :func:`explained` word
-its ``extra_forbidden`` errors.
+integers — each named by its JSON path — and arrays and objects nested more than
+:data:`MAX_JSON_DEPTH` deep (:class:`JSONTooDeep`, before Python's json recurses).
+:class:`Model` is the base of every validated document (unknown keys refused with a
+suggestion, models frozen); :func:`unknown_key` and :func:`explained` word its
+``extra_forbidden`` errors.
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import re
 from functools import cache
+from itertools import accumulate
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, ValidationInfo, model_validator
@@ -149,11 +152,92 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return dup
 
 
-def strict_json(text: str | bytes) -> tuple[Any, list[Issue]]:
+#: arrays and objects inside one another (the top level counts 1); a valid scene needs at
+#: most 69 (32 nested objects, then a matrix step's rows), a rubric or record fewer
+MAX_JSON_DEPTH = 100
+
+
+class JSONTooDeep(json.JSONDecodeError):
+    """JSON nested more than ``limit`` deep: ``pos`` (``lineno``, ``colno``) is the bracket
+    that opens level ``limit + 1``, ``loc`` the JSON location of what it opens."""
+
+    def __init__(self, doc: str, pos: int, limit: int, loc: tuple[int | str, ...]) -> None:
+        self.limit, self.loc = limit, loc
+        self.path = short_path(loc)
+        where = f"{self.path}: " if self.path else ""
+        super().__init__(f"{where}nested more than {limit} deep; at most {limit}", doc, pos)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return self.__class__, (self.doc, self.pos, self.limit, self.loc)
+
+
+def short_path(loc: tuple[int | str, ...], width: int = 100) -> str:
+    """:func:`json_path` of ``loc``, its middle cut to ``…`` when longer than ``width``."""
+    full = json_path(loc)
+    if len(full) <= width:
+        return full
+    head = max(full.rfind(".", 0, width // 2), full.rfind("[", 0, width // 2))
+    tail = min((i for i in (full.find(".", len(full) - width // 2),
+                            full.find("[", len(full) - width // 2)) if i > 0), default=-1)
+    if head <= 0 or tail <= head:
+        return full
+    return f"{full[:head]}…{full[tail:].lstrip('.')}"
+
+
+_STRING = r'"(?:[^"\\]+|\\.)*"?'  # a string, escapes and all (unterminated: to the end)
+_STRINGS = re.compile(_STRING, re.DOTALL)
+_NOT_BRACKETS = re.compile(r"[^\[\]{}]+")
+_TOKENS = re.compile(_STRING + r"|[\[\]{}:,]", re.DOTALL)
+_STEP = {"[": 1, "{": 1, "]": -1, "}": -1}
+
+
+def check_depth(text: str, limit: int = MAX_JSON_DEPTH) -> None:
+    """Raise :class:`JSONTooDeep` where ``text`` nests arrays and objects more than ``limit``
+    deep (brackets inside strings do not count). Linear, no recursion: a quick count first,
+    the JSON location only for the text that does nest too deep."""
+    if text.count("[") + text.count("{") <= limit:
+        return
+    brackets = _NOT_BRACKETS.sub("", _STRINGS.sub("", text))
+    if max(accumulate(map(_STEP.__getitem__, brackets)), default=0) <= limit:
+        return
+    # each open container: [is an object, its current key or index, a key comes next]
+    stack: list[list[Any]] = []
+    for m in _TOKENS.finditer(text):
+        t = m.group()
+        top = stack[-1] if stack else None
+        if t in "[{":
+            if len(stack) >= limit:
+                loc = tuple(f[1] for f in stack if f[1] is not None)
+                raise JSONTooDeep(text, m.start(), limit, loc)
+            stack.append([t == "{", None if t == "{" else 0, True])
+        elif t in "]}":
+            if stack:
+                stack.pop()
+        elif top is None:
+            continue
+        elif t == ",":
+            if top[0]:
+                top[2] = True
+            else:
+                top[1] += 1
+        elif t == ":":
+            top[2] = False
+        elif top[0] and top[2]:  # an object's key
+            try:
+                top[1] = json.loads(t)
+            except ValueError:
+                top[1] = t.strip('"')
+
+
+def strict_json(text: str | bytes, max_depth: int = MAX_JSON_DEPTH) -> tuple[Any, list[Issue]]:
     """JSON as scenes and rubrics are read (bad syntax raises ``json.JSONDecodeError``):
     each duplicate key, ``NaN``, ``Infinity``, overflowing number or integer of more than
     :data:`MAX_INT_DIGITS` digits comes back as an :class:`Issue` with its JSON path, which
-    Python's json module would accept (or refuse without a path)."""
+    Python's json module would accept (or refuse without a path). Nesting deeper than
+    ``max_depth`` raises :class:`JSONTooDeep` (a ``JSONDecodeError``) before parsing."""
+    if isinstance(text, bytes | bytearray):  # as json.loads decodes bytes
+        text = text.decode(json.detect_encoding(text), "surrogatepass")
+    check_depth(text, max_depth)
     data = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
                       parse_int=_bounded_int, object_pairs_hook=_no_duplicates)
     return data, _non_finite(data)

@@ -595,28 +595,28 @@ def test_sizes_above_the_maximum_are_refused() -> None:
 
 def test_beyond_the_context_a_frame_fails_with_the_reason_and_the_batch_goes_on(
         gpu: Any, tmp_path: Path) -> None:
+    """The side limit is the context's: known only at render, it fails that frame, naming
+    the file and the size (the pixel limit is refused at validation: test_hostile_input)."""
+    side = gpu.info.max_size
     scene = minimal_scene()
-    scene["render"] = {"sizes": ["64x48", f"{gpu.info.max_size}x16", "8192x8192"],
-                       "supersample": 2}
+    scene["render"] = {"sizes": ["64x48", f"{side}x16"], "supersample": 2}
     file = tmp_path / "big.json"
     file.write_text(json.dumps(scene))
     p = plan([file], None, MeshLibrary())
     worker = Worker(tmp_path / "out", gpu=gpu, resolved=p.resolved)
     records: list[FrameRecord] = [worker.run(t) for t in p.tasks]
-    assert [r.status for r in records] == ["ok", "failed", "failed"]
-    assert records[1].error == (f"{gpu.info.max_size}x16 × supersample 2 exceeds this "
-                                f"context's maximum frame side of {gpu.info.max_size}")
-    assert records[2].error == (f"8192x8192 × supersample 2 is {4 * 8192 * 8192} pixels; "
-                                f"at most {MAX_PIXELS} a frame")
-    written = json.loads((tmp_path / "out" / "big" / "16384x16.json").read_text())
+    assert [r.status for r in records] == ["ok", "failed"]
+    assert records[1].error == (f"{file}: render.sizes[1]: {side}x16 × render.supersample 2 "
+                                f"is {2 * side}x32; this context's maximum frame side is {side}")
+    written = json.loads((tmp_path / "out" / "big" / f"{side}x16.json").read_text())
     assert written["status"] == "failed" and "maximum frame side" in written["error"]
-    (f,) = api.render(scene, [(64, 48)], gpu=gpu)  # the context is fine afterwards
-    assert f.rgb.any()
+    (f,) = api.render(scene | {"render": {"sizes": ["64x48"]}}, [(64, 48)], gpu=gpu)
+    assert f.rgb.any()  # the context is fine afterwards
 
 
 def test_limit_exceeded_is_raised_by_the_renderer(gpu: Any) -> None:
     r = SceneRenderer(gpu, api.load(minimal_scene()))
-    with pytest.raises(LimitExceeded, match="maximum frame side of"):
+    with pytest.raises(LimitExceeded, match="maximum frame side is"):
         r.render(gpu.info.max_size + 1, 1)
 
 

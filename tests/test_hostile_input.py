@@ -417,3 +417,127 @@ def test_an_archived_mesh_renders_beside_a_good_scene(tmp_path: Path, gpu: Any) 
     out = tmp_path / "out2"
     assert cli.main(["-q", "--out", str(out), str(ok)]) == 0
     assert (out / "zipped" / "64x48.png").is_file()
+
+
+# ---- nesting beyond the JSON depth limit; the frame limits with supersampling ---------------
+def _node(depth: int, step: str = '{"translate": [0, 0, 0]}') -> str:
+    """An object ``depth`` groups deep, each group with one transform step (text: deeper
+    than json.dumps goes)."""
+    head = '{"transform": [' + step + '], "children": ['
+    return head * depth + '{"mesh": "ball", "material": "m"}' + "]}" * depth
+
+
+def _with_objects(objects: str) -> str:
+    return json.dumps(minimal_scene(objects=["@"])).replace('["@"]', objects)
+
+
+def test_nesting_past_the_json_limit_names_the_node_or_line_column_and_path() -> None:
+    # children 2000 deep: json would recurse past its limit; the 33rd node is named
+    with pytest.raises(SceneError) as e:
+        parse_scene(_with_objects("[" + _node(2000) + "]"), "scenes/bad.json")
+    assert str(e.value) == ("scenes/bad.json: objects[0]" + ".children[0]" * 32
+                            + ": objects nest at most 32 deep")
+    # a value nested 5000 deep: where the 101st level opens (the top object is level 1)
+    text = json.dumps(minimal_scene(), indent=1).replace('"fov_y": 60', '"fov_y": ' + "[" * 5000
+                                                         + "]" * 5000)
+    before = text[:text.index('"fov_y": [')]
+    # levels: the top 1, camera 2, the first '[' 3: level 101 is the 99th '['
+    line, col = before.count("\n") + 1, len(before) - before.rindex("\n") + len('"fov_y": ') + 98
+    with pytest.raises(SceneError) as e:
+        parse_scene(text, "scenes/bad.json")
+    assert str(e.value) == ("scenes/bad.json: camera.fov_y" + "[0]" * 12 + "…" + "[0]" * 16
+                            + f": line {line}, column {col}: JSON nested more than 100 deep; "
+                            "at most 100")
+    # 32 nested objects, the deepest with a matrix step: 3 + 2·31 + 4 = 69 levels
+    matrix = '{"matrix": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}'
+    scene = parse_scene(_with_objects("[" + _node(31, matrix) + "]"), "x.json")
+    assert max(d for _, _, d in scene.walk()) == 31
+    with pytest.raises(SceneError, match=r"objects nest at most 32 deep$"):  # the scene's own
+        parse_scene(_with_objects("[" + _node(32) + "]"), "x.json")
+
+
+def test_json_depth_counts_brackets_outside_strings_only() -> None:
+    from batchrender.validation import JSONTooDeep, strict_json
+
+    lead = '{"s": "[[{{\\"[[ \\\\", "t":\n  '  # brackets, an escaped quote and a backslash
+    data, bad = strict_json(lead + "[" * 99 + "]" * 99 + "}")  # 100 levels with the top
+    assert data["s"] == '[[{{"[[ \\' and bad == []
+    text = lead + "[" * 150 + "]" * 150 + "}"
+    with pytest.raises(JSONTooDeep) as e:
+        strict_json(text.encode("utf-16"))  # bytes in any JSON encoding
+    assert (e.value.lineno, e.value.colno) == (2, 3 + 99)  # the 100th '[' of line 2
+    assert e.value.path == "t" + "[0]" * 16 + "…" + "[0]" * 16  # 99 of them, cut in the middle
+    assert str(e.value).startswith(f"{e.value.path}: nested more than 100 deep; at most 100")
+
+
+def test_a_rubric_nested_too_deep_is_one_message_with_its_line(tmp_path: Path) -> None:
+    from batchrender.grade.rubric import RubricError, load_rubric
+
+    f = tmp_path / "deep.json"
+    f.write_text('{\n"checks": ' + "[" * 5000 + "]" * 5000 + "}")
+    with pytest.raises(RubricError) as e:  # was a RecursionError, uncaught
+        load_rubric(f)
+    msg = str(e.value)
+    assert msg.startswith(f"{f}: invalid JSON: checks")
+    assert "nested more than 100 deep; at most 100: line 2 column 110" in msg and "\n" not in msg
+
+
+def test_supersampled_pixels_beyond_the_limit_are_refused_at_validation(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d = minimal_scene()
+    d["render"] = {"sizes": ["64x48", "4096x4096", "4096x2048"], "supersample": 2}
+    parse_scene(json.dumps(d), "x.json")  # 8192² = 2²⁶ pixels: the limit itself
+    d["render"]["supersample"] = 4  # 16384² = 2²⁸, 16384×8192 = 2²⁷
+    with pytest.raises(SceneError) as e:
+        parse_scene(json.dumps(d), "x.json")
+    assert str(e.value).splitlines() == [
+        "x.json: render.sizes[1]: 4096x4096 × render.supersample 4 is 16384x16384, 268435456 "
+        "pixels; at most 67108864 pixels a frame",
+        "x.json: render.sizes[2]: 4096x2048 × render.supersample 4 is 16384x8192, 134217728 "
+        "pixels; at most 67108864 pixels a frame"]
+    f = write(tmp_path / "big.json", d)
+    assert cli.main(["validate", str(f)]) == 1
+    assert f"✗ {f}: render.sizes[1]: 4096x4096 × render.supersample 4" in capsys.readouterr().out
+
+
+@pytest.mark.gl
+def test_a_side_beyond_the_context_names_the_file_and_the_size(tmp_path: Path, gpu: Any) -> None:
+    from batchrender.plan import plan
+    from batchrender.worker import Worker
+
+    side = gpu.info.max_size
+    d = minimal_scene()
+    d["render"] = {"sizes": ["64x48", f"{side // 2}x16", f"{side // 4}x16"], "supersample": 4}
+    f = write(tmp_path / "wide.json", d)
+    p = plan([f], None, MeshLibrary())
+    worker = Worker(tmp_path / "out", gpu=gpu, resolved=p.resolved)
+    records = [worker.run(t) for t in p.tasks]
+    assert [r.status for r in records] == ["ok", "failed", "ok"]
+    assert records[1].error == (f"{f}: render.sizes[1]: {side // 2}x16 × render.supersample 4 "
+                                f"is {side * 2}x64; this context's maximum frame side is {side}")
+    # a size from the command line: named as --size; the pixel limit holds at render too
+    p = plan([f], [f"{side // 4}x16", "4096x4096"], MeshLibrary())
+    records = [worker.run(t) for t in p.tasks]
+    assert [r.status for r in records] == ["ok", "failed"]
+    assert records[1].error == (f"{f}: --size: 4096x4096 × render.supersample 4 is 16384x16384, "
+                                "268435456 pixels; at most 67108864 pixels a frame")
+
+
+# ---- a custom shader's file that cannot be used: the stage's path and the file named ------
+
+@pytest.mark.parametrize(("make", "expected"), [
+    (lambda d: None, "materials.m.shader.vertex: 'my.vert': no such file"),
+    (lambda d: (d / "my.vert").write_text("x"),
+     "materials.m.shader.fragment: 'my.frag': no such file"),
+    (lambda d: ((d / "my.vert").write_text("x"), os.mkfifo(d / "my.frag")),
+     "materials.m.shader.fragment: 'my.frag': not a regular file"),
+])
+def test_a_shader_file_that_cannot_be_used_is_named_with_its_stage(
+        tmp_path: Path, make: Any, expected: str) -> None:
+    make(tmp_path)
+    scene = minimal_scene(materials={"m": {"shader": {"vertex": "my.vert",
+                                                      "fragment": "my.frag"}}})
+    file = write(tmp_path / "s.json", scene)
+    with pytest.raises(SceneError) as e:
+        resolve(load_scene(file), file, MeshLibrary(), "s")
+    assert str(e.value) == f"{file}: {expected}"
