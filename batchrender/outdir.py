@@ -7,15 +7,23 @@ number of runs (CI jobs, shards) written into one folder.
 from __future__ import annotations
 
 import json
+import os
+import stat
 from pathlib import Path
+from typing import Any
 
 from .output import write_json
 from .records import FrameRecord, SceneRecord, settle
+from .sandbox import read_limited
 from .sizes import is_size, size_key
+from .validation import strict_json
 
 REPORT = "report.json"
 INDEX = "index.html"
 SCENE_RECORD = "scene.json"
+#: the most a record file may hold: far above any real one (a few hundred bytes a body),
+#: so that only a hostile or corrupt file is refused, by its size and unread
+MAX_RECORD_BYTES = 64 << 20
 
 
 def frame_png(scene: str, size: str) -> str:
@@ -35,31 +43,56 @@ def _is_frame_record(name: str) -> bool:
     return name.endswith(".json") and is_size(name.removesuffix(".json"))
 
 
+def read_record(path: Path) -> Any:
+    """The JSON of a record file, read as strictly as a scene: a regular file of at most
+    :data:`MAX_RECORD_BYTES`, no duplicate keys, ``NaN``, ``Infinity`` or overflowing
+    numbers. ValueError saying what was wrong (each problem with its JSON path)."""
+    try:
+        if not stat.S_ISREG(path.stat().st_mode):  # read_limited checks again, on the open file
+            raise ValueError("not a regular file (a folder, FIFO or device cannot be a record)")
+        raw = read_limited(path, MAX_RECORD_BYTES)
+    except OSError as e:  # missing, a dangling link, a link loop, no permission, a name too long
+        raise ValueError(f"cannot read: {e.strerror or e}") from None
+    try:
+        data, bad = strict_json(raw)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"line {e.lineno}, column {e.colno}: invalid JSON: {e.msg}") from None
+    except RecursionError:  # the C parser recurses per level of nesting
+        raise ValueError("invalid JSON: nested too deep") from None
+    except ValueError as e:  # not UTF-8, the reader's own limits
+        raise ValueError(f"invalid JSON: {e}") from None
+    if bad:
+        more = f" (+{len(bad) - 3} more)" if len(bad) > 3 else ""
+        raise ValueError("; ".join(f"'{i.path}': {i.message}" if i.path else i.message
+                                   for i in bad[:3]) + more)
+    return data
+
+
 def gather(out_dir: Path) -> list[SceneRecord]:
     """Read ``out_dir/<scene>/scene.json`` and every ``<W>x<H>.json`` back into records:
-    the frames of any number of runs (CI jobs, shards) written into one folder."""
+    the frames of any number of runs (CI jobs, shards) written into one folder. A record
+    that cannot be read is a failed scene or frame whose error names the file."""
     out = []
     for d in sorted(p for p in out_dir.iterdir() if p.is_dir()):
         frame_files = sorted((p for p in d.iterdir() if _is_frame_record(p.name)),
                              key=lambda p: size_key(p.stem))
         meta = d / SCENE_RECORD
-        if not meta.is_file() and not frame_files:
+        has_meta = os.path.lexists(meta)  # a folder, FIFO or broken link there is reported
+        if not has_meta and not frame_files:
             continue
         rec = SceneRecord(d.name, "")
-        if meta.is_file():
+        if has_meta:
             try:
-                data = json.loads(meta.read_text())
-                rec = SceneRecord.from_meta(data)
-            except (ValueError, TypeError, KeyError, AttributeError) as e:
+                rec = SceneRecord.from_meta(read_record(meta))
+            except (ValueError, TypeError, KeyError, AttributeError, RecursionError) as e:
                 rec.status, rec.error = "failed", f"{meta}: unreadable scene record: {e}"
         else:
             rec.status = "ok"
         rec.check = None
         for f in frame_files:
             try:
-                data = json.loads(f.read_text())
-                fr = FrameRecord.from_dict(data)
-            except (ValueError, TypeError, KeyError, AttributeError) as e:
+                fr = FrameRecord.from_dict(read_record(f))
+            except (ValueError, TypeError, KeyError, AttributeError, RecursionError) as e:
                 fr = FrameRecord(d.name, f.stem, status="failed",
                                  error=f"{f}: unreadable frame record: {e}")
             rec.frames.append(fr)

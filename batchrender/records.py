@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .errors import json_path
 from .frame_check import BodyMeasure
 from .sizes import is_size
 
@@ -131,10 +132,39 @@ _SCENE_FIELDS: dict[str, tuple[str, Any, bool]] = {
 }
 
 
+#: how deep a record may nest (as written: 4 levels, a body's extent in a frame record);
+#: refused deeper, before anything recursive (dataclasses.asdict, the report's JSON) meets it
+MAX_RECORD_DEPTH = 32
+
+
+def _check_values(d: Any) -> None:
+    """ValueError naming the JSON path of the first integer no double can hold (which
+    ``math.isfinite`` and ``float`` refuse with an OverflowError), or of a value nested
+    deeper than :data:`MAX_RECORD_DEPTH` (iterative: any depth)."""
+    stack: list[tuple[tuple[int | str, ...], Any]] = [((), d)]
+    while stack:
+        loc, v = stack.pop()
+        if len(loc) > MAX_RECORD_DEPTH:
+            raise ValueError(f"'{json_path(loc)}': nested too deep (at most "
+                             f"{MAX_RECORD_DEPTH} levels)")
+        if isinstance(v, int) and not isinstance(v, bool):
+            try:
+                float(v)
+            except OverflowError:
+                raise ValueError(f"'{json_path(loc)}': an integer of {len(str(abs(v)))} digits "
+                                 "is out of range (expected a number a double can hold)") from None
+        elif isinstance(v, Mapping):
+            stack.extend(((*loc, str(k)), x) for k, x in reversed(list(v.items())))
+        elif isinstance(v, list):
+            stack.extend(((*loc, i), x) for i, x in reversed(list(enumerate(v))))
+
+
 def _check_fields(d: Any, what: str, spec: Mapping[str, tuple[str, Any, bool]]) -> None:
-    """ValueError unless ``d`` is a JSON object whose known keys hold what ``spec`` says."""
+    """ValueError unless ``d`` is a JSON object whose known keys hold what ``spec`` says,
+    with every number one a double can hold, nested at most :data:`MAX_RECORD_DEPTH` deep."""
     if not isinstance(d, Mapping):
         raise ValueError(f"expected {what} (a JSON object), got {_kind(d)}")
+    _check_values(d)
     for key, (expected, ok, required) in spec.items():
         if key not in d:
             if required:

@@ -4,6 +4,9 @@ the file and what was expected, never a traceback."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +51,7 @@ def _no_extent() -> dict[str, Any]:
     return b
 
 
-CASES: dict[str, tuple[str, Any, str]] = {
+CASES: dict[str, tuple[str, Any, str | tuple[str, ...]]] = {
     "frame a list": ("64x48.json", [], "expected a frame record (a JSON object), got a list"),
     "frame null": ("64x48.json", None, "expected a frame record (a JSON object), got null"),
     "frame a string": ("64x48.json", "x", "expected a frame record (a JSON object)"),
@@ -59,8 +62,9 @@ CASES: dict[str, tuple[str, Any, str]] = {
                             "'extent': expected null or 4 finite numbers, missing"),
     "worst null": ("64x48.json", frame("bad", "64x48", bodies=[body(worst=None)]),
                    "'worst': expected a finite number"),
+    # NaN and Infinity are refused by the reader (as in a scene), with their JSON path
     "worst NaN": ("64x48.json", frame("bad", "64x48", bodies=[body(worst=float("nan"))]),
-                  "'worst': expected a finite number"),
+                  "'bodies[0].worst': NaN is not valid JSON"),
     "size abc in the record": ("64x48.json", frame("bad", "abc"),
                                "'size': expected a size such as 640x480"),
     "size abc in scene.json": ("scene.json", SceneRecord("bad", "b.json", "ok",
@@ -71,8 +75,81 @@ CASES: dict[str, tuple[str, Any, str]] = {
     "samples a string": ("64x48.json", frame("bad", "64x48", samples="4"),
                          "'samples': expected a whole number"),
     "render_ms infinite": ("64x48.json", frame("bad", "64x48", render_ms=float("inf")),
-                           "'render_ms': expected null or a finite number"),
+                           "'render_ms': Infinity is not valid JSON"),
 }
+
+
+class Raw(str):
+    """A record's text, written as it is (not through json.dumps)."""
+
+
+HUGE = "1" + "0" * 399  # 10^399: 400 digits, more than a double holds (about 1.8e308)
+
+
+def _huge_at(doc: dict[str, Any], *where: str | int) -> Raw:
+    """``doc`` with the number at ``where`` replaced by the 400-digit integer."""
+    doc = json.loads(json.dumps(doc))  # tuples → lists
+    node: Any = doc
+    for k in where[:-1]:
+        node = node[k]
+    node[where[-1]] = 12345.0
+    return Raw(json.dumps(doc).replace("12345.0", HUGE))
+
+
+def _meta(**kw: Any) -> dict[str, Any]:
+    d = SceneRecord("bad", "bad.json", "ok", sizes=list(SIZES)).meta_dict()
+    d.update(kw)
+    return d
+
+
+def _nested(depth: int) -> dict[str, Any]:
+    v: Any = 1
+    for _ in range(depth):
+        v = {"a": v}
+    return v  # type: ignore[no-any-return]
+
+
+#: the reader's depth limit (validation.strict_json), or where it has none, the parser's
+#: RecursionError caught
+DEEP = ("nested more than 100 deep; at most 100", "invalid JSON: nested too deep")
+TOO_BIG = "an integer of 400 digits is out of range (expected a number a double can hold)"
+CASES.update({
+    # an integer no double holds: named by its key, not an OverflowError traceback
+    "render_ms 10^399": ("64x48.json", _huge_at(frame("bad", "64x48"), "render_ms"),
+                         f"'render_ms': {TOO_BIG}"),
+    "measure_ms 10^399": ("64x48.json", _huge_at(frame("bad", "64x48"), "measure_ms"),
+                          f"'measure_ms': {TOO_BIG}"),
+    "worst 10^399": ("64x48.json", _huge_at(frame("bad", "64x48"), "bodies", 0, "worst"),
+                     f"'bodies[0].worst': {TOO_BIG}"),
+    "extent[0] 10^399": ("64x48.json",
+                         _huge_at(frame("bad", "64x48"), "bodies", 0, "extent", 0),
+                         f"'bodies[0].extent[0]': {TOO_BIG}"),
+    "drawn_at[1] 10^399": ("64x48.json",
+                           _huge_at(frame("bad", "64x48"), "bodies", 0, "drawn_at", 1),
+                           f"'bodies[0].drawn_at[1]': {TOO_BIG}"),
+    "samples 10^399": ("64x48.json", _huge_at(frame("bad", "64x48"), "samples"),
+                       f"'samples': {TOO_BIG}"),
+    "effects.lights 10^399": ("scene.json", _huge_at(_meta(effects={"lights": 1}),
+                                                     "effects", "lights"),
+                              f"'effects.lights': {TOO_BIG}"),
+    # the reader's own refusals, as for a scene
+    "frame 10^400": ("64x48.json", Raw(json.dumps(frame("bad", "64x48"))
+                                       .replace('"samples": 0', '"samples": 1' + "0" * 400)),
+                     "'samples': an integer of 401 digits is out of range"),
+    "frame a duplicate key": ("64x48.json", Raw(json.dumps(frame("bad", "64x48"))
+                                                .replace("{", '{"size": 1, ', 1)),
+                              "duplicate key 'size' in the top-level object"),
+    "scene.json a duplicate key": ("scene.json",
+                                   Raw(json.dumps(_meta()).replace("{", '{"file": "x", ', 1)),
+                                   "duplicate key 'file' in the top-level object"),
+    "frame truncated": ("64x48.json", Raw('{"scene": "bad", "size": '),
+                        "line 1, column 26: invalid JSON: Expecting value"),
+    # nesting: beyond the parser's recursion, and deeper than any record (asdict recurses)
+    "frame nested 10^5 deep": ("64x48.json", Raw("[" * 100_000 + "]" * 100_000), DEEP),
+    "scene.json nested 10^5 deep": ("scene.json", Raw("[" * 100_000 + "]" * 100_000), DEEP),
+    "effects nested 40 deep": ("scene.json", _meta(effects=_nested(40)),
+                               "'effects" + ".a" * 32 + "': nested too deep (at most 32 levels)"),
+})
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -80,16 +157,70 @@ def test_check_reports_a_malformed_record_naming_its_file(
         case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     name, data, expected = CASES[case]
     out = out_dir(tmp_path)
-    (out / "bad" / name).write_text(json.dumps(data))
-    assert cli.main(["check", str(out), "-q"]) == 1
-    err = capsys.readouterr().err
+    (out / "bad" / name).write_text(data if isinstance(data, Raw) else json.dumps(data))
+    assert_one_line(out, name, expected, cli.main(["check", str(out), "-q"]),
+                    capsys.readouterr().err)
+
+
+def assert_one_line(out: Path, name: str, expected: str | tuple[str, ...], code: int,
+                    err: str) -> None:
+    """`check` exited 1 with one line naming ``out/bad/<name>`` and saying ``expected`` (or
+    one of them), and the good scene beside it was still checked and passed."""
+    said = (expected,) if isinstance(expected, str) else expected
+    assert code == 1, err
     assert "Traceback" not in err
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and f"{out / 'bad' / name}: " in lines[0] and expected in lines[0], err
+    assert len(lines) == 1 and lines[0].startswith(
+        f"batchrender check: {out / 'bad' / name}: unreadable "), err
+    assert any(e in lines[0] for e in said), err
     report = json.loads((out / "report.json").read_text())
     by_name = {s["scene"]: s for s in report["scenes"]}
     assert by_name["good"]["status"] == "ok" and by_name["good"]["check"]["status"] == "passed"
-    assert by_name["bad"]["status"] == "failed" and expected in by_name["bad"]["error"]
+    assert by_name["bad"]["status"] == "failed"
+    assert any(e in by_name["bad"]["error"] for e in said)
+
+
+def _sparse(p: Path, size: int) -> None:
+    with p.open("wb") as f:
+        f.write(b'{"scene": "')
+        f.truncate(size)
+
+
+#: record files that are no regular file of a sane size: (setup, what the line says)
+SPECIAL: dict[str, tuple[Any, str]] = {
+    "a folder": (lambda p: p.mkdir(), "not a regular file (a folder, FIFO or device"),
+    "a dangling symlink": (lambda p: p.symlink_to("nowhere.json"),
+                           "cannot read: No such file or directory"),
+    "a symlink loop": (lambda p: p.symlink_to(p.name),
+                       "cannot read: Too many levels of symbolic links"),
+    # one byte over the limit, sparse: refused by its size (fstat), before any is read
+    "64 MiB + 1 sparse": (lambda p: _sparse(p, (64 << 20) + 1),
+                          "file is 67108865 bytes; at most 67108864"),
+}
+
+
+@pytest.mark.parametrize("name", ["64x48.json", "scene.json"])
+@pytest.mark.parametrize("case", list(SPECIAL))
+def test_a_record_that_is_no_regular_file_is_one_line(
+        case: str, name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    setup, expected = SPECIAL[case]
+    out = out_dir(tmp_path)
+    (out / "bad" / name).unlink()
+    setup(out / "bad" / name)
+    assert_one_line(out, name, expected, cli.main(["check", str(out), "-q"]),
+                    capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("name", ["64x48.json", "scene.json"])
+def test_a_fifo_as_a_record_does_not_block(name: str, tmp_path: Path) -> None:
+    out = out_dir(tmp_path)
+    (out / "bad" / name).unlink()
+    os.mkfifo(out / "bad" / name)
+    # in a child, so that a blocking open fails the test instead of hanging it
+    run = subprocess.run([sys.executable, "-m", "batchrender", "check", str(out), "-q"],
+                         capture_output=True, text=True, timeout=60)
+    assert_one_line(out, name, "not a regular file (a folder, FIFO or device", run.returncode,
+                    run.stderr)
 
 
 def test_a_frame_file_not_named_as_a_size_is_ignored(
