@@ -463,3 +463,73 @@ def test_the_not_run_reason_names_the_vertex_file_that_failed(graded: dict[str, 
         assert by[i]["reason"] == ("the vertex shader lit.vert does not compile (see "
                                    "compile_error)"), by[i]["reason"]
 
+
+
+# ---- hostile submissions (issue 13): each finding one line, naming the file -------------------
+def _preflight(folder: Path, gpu: Any) -> list[Any]:
+    from batchrender.grade.graders import preflight
+    from batchrender.meshes import MeshLibrary
+
+    _, findings = preflight(Context(RUBRIC, gpu, MeshLibrary(), folder), folder)
+    assert all("\n" not in f.message for f in findings), [f.message for f in findings]
+    return findings
+
+
+@pytest.mark.gl
+def test_a_missing_or_fifo_shader_is_named_with_every_path_that_uses_it(
+        gpu: Any, tmp_path: Path) -> None:
+    sub = shutil.copytree(CORRECT, tmp_path / "s")
+    (sub / "lit.vert").unlink()  # matte, shiny and satin use it (scene.json's order)
+    (sub / "phong.frag").unlink()
+    os.mkfifo(sub / "phong.frag")
+    got = [(f.code, f.message) for f in _preflight(sub, gpu)]
+    assert got == [
+        ("scene_error", "scene.json: materials.matte.shader.vertex: lit.vert: no such file "
+                        "(also materials.shiny.shader.vertex, materials.satin.shader.vertex)"),
+        ("scene_error", "scene.json: materials.shiny.shader.fragment: phong.frag: not a "
+                        "regular file (a FIFO, device or folder cannot be a shader)")]
+
+
+@pytest.mark.gl
+def test_a_fifo_scene_json_is_refused_not_graded_without_it(gpu: Any, tmp_path: Path) -> None:
+    sub = shutil.copytree(CORRECT, tmp_path / "s")
+    (sub / "scene.json").unlink()
+    os.mkfifo(sub / "scene.json")
+    got = [(f.code, f.message) for f in _preflight(sub, gpu)]
+    assert got == [("scene_error", "scene.json: not a regular file (a FIFO, device or folder "
+                                   "cannot be a scene)")]
+
+
+@pytest.mark.gl
+def test_many_scene_problems_are_five_one_line_findings(gpu: Any, tmp_path: Path) -> None:
+    sub = shutil.copytree(CORRECT, tmp_path / "s")
+    doc = json.loads((sub / "scene.json").read_text())
+    doc["objects"] = doc["objects"] * 25  # 100 objects: objects[4..99] repeat a name
+    (sub / "scene.json").write_text(json.dumps(doc))
+    names = ["constant-cube", "lambert-sphere", "phong-sphere", "blinn-sphere"]
+    expected = [f"scene.json: objects[{k}].name: duplicate name '{names[k % 4]}' (also "
+                f"objects[{k - 4}])" for k in range(4, 100)]
+    found = _preflight(sub, gpu)
+    assert [f.code for f in found] == ["scene_error"] * 5
+    assert [f.message for f in found[:4]] == expected[:4]
+    assert found[4].message == ("scene.json: 92 more problems (the first 92 listed in this "
+                                "finding's evidence)")
+    assert found[4].evidence["more"] == 92 and found[4].evidence["problems"] == expected[4:]
+
+
+@pytest.mark.gl
+def test_a_compile_log_of_several_lines_is_one_line_its_first_error(gpu: Any,
+                                                                   tmp_path: Path) -> None:
+    sub = shutil.copytree(CORRECT, tmp_path / "s")
+    frag = (sub / "phong.frag").read_text().splitlines()
+    assert frag[20] == "    vec3 V = normalize(cameraPosition - worldPosition);"
+    frag[20] = "    vec3 V = normalize(cameraPos - worldPos);"  # two undeclared names, line 21
+    (sub / "phong.frag").write_text("\n".join(frag) + "\n")
+    errors = [f for f in _preflight(sub, gpu) if f.code == "compile_error"]
+    assert len(errors) == 1, [f.message for f in errors]
+    lines = errors[0].evidence["lines"]  # the driver's cascade, each at its file:line
+    assert lines[:2] == ["phong.frag:21: error: `cameraPos' undeclared",
+                         "phong.frag:21: error: `worldPos' undeclared"], lines
+    assert errors[0].message == (f"phong.frag:21: error: `cameraPos' undeclared (and "
+                                 f"{len(lines) - 1} more lines of the compiler's log in this "
+                                 "finding's evidence)")

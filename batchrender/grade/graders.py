@@ -50,7 +50,7 @@ from ..scene import (
 )
 from ..sizes import parse_size, size_key
 from . import files, fit, probes
-from .results import Finding, ItemResult
+from .results import Finding, ItemResult, one_line
 from .rubric import (
     ATTRIBUTE_INPUTS,
     DeformItem,
@@ -64,6 +64,8 @@ from .rubric import (
 #: what :class:`~batchrender.sandbox.UnsafePath` says when a path would leave the folder
 _ESCAPES = ("must stay inside", "leads outside", "not absolute")
 THUMBNAIL_SIDE = 240
+MAX_LISTED = 5  #: findings said for one list of a scene's problems
+MAX_EVIDENCE = 100  #: of the rest, kept in the last one's evidence
 EVIDENCE_HEIGHT = 240  #: frames of every size at one height: a body keeps its size
 
 
@@ -213,6 +215,10 @@ def preflight(ctx: Context, folder: Path) -> tuple[Submission | None, list[Findi
     except UnsafePath as e:
         if is_escape(str(e)):
             return None, [Finding("unsafe_path", None, f"{rel}: {e}", {"file": rel})]
+        if str(e) != "no such file":  # something is there (a FIFO, a folder): not graded
+            return None, [Finding("scene_error", None, f"{rel}: {e}" + (
+                " (a FIFO, device or folder cannot be a scene)" if str(e) ==
+                "not a regular file" else ""), {"file": rel})]
         return _without_scene(ctx, root, f"{rel}: {e}")
     try:
         if scene_path.stat().st_size > MAX_FILE_BYTES:
@@ -233,8 +239,59 @@ def preflight(ctx: Context, folder: Path) -> tuple[Submission | None, list[Findi
     try:
         scene = parse_scene(text, scene_rel)
     except SceneError as e:
-        return None, [Finding("scene_error", None, ctx.text(str(e)), {"file": scene_rel})]
+        return None, scene_findings(ctx, e, scene_rel)
     return _load(ctx, root, scene, scene_path, scene_rel)
+
+
+def one_per_line(code: str, lines: Sequence[str], file: str, evidence: dict[str, Any]
+                 ) -> list[Finding]:
+    """One finding per line of a list of independent problems (each a whole message naming
+    ``file``), the first :data:`MAX_LISTED`; past them one more finding says how many more,
+    with the first :data:`MAX_EVIDENCE` of the rest in its evidence (the page shows one line
+    each)."""
+    if len(lines) <= MAX_LISTED:
+        return [Finding(code, None, line, dict(evidence)) for line in lines]
+    shown, rest = lines[:MAX_LISTED - 1], lines[MAX_LISTED - 1:]
+    return [*(Finding(code, None, line, dict(evidence)) for line in shown),
+            Finding(code, None, f"{file}: {len(rest)} more problems (the first "
+                    f"{min(len(rest), MAX_EVIDENCE)} listed in this finding's evidence)",
+                    {**evidence, "more": len(rest), "problems": list(rest[:MAX_EVIDENCE])})]
+
+
+def scene_findings(ctx: Context, e: SceneError, scene_rel: str, drop: Sequence[str] = ()
+                   ) -> list[Finding]:
+    """A scene's problems as ``scene_error`` findings, one line each (:func:`one_per_line`);
+    ``drop``: JSON paths already said in a finding of their own."""
+    lines = [ctx.text(" ".join(f"{e.file}: {i}".split("\n"))) for i in e.issues
+             if i.path not in drop]
+    return one_per_line("scene_error", lines, scene_rel, {"file": scene_rel})
+
+
+def _shader_files(scene: Scene, base: Path, scene_rel: str) -> tuple[list[Finding], list[str]]:
+    """The custom shaders' files that cannot be read (none there, a FIFO, a folder): one
+    ``scene_error`` per file naming it and every JSON path that uses it; and the materials'
+    shader paths said (``resolve`` would say them again without the file's name)."""
+    where: dict[tuple[str, str], list[str]] = {}
+    for key, mat in scene.materials.items():
+        sh = mat.shader
+        if not isinstance(sh, CustomShader):
+            continue
+        for stage in ("vertex", "fragment"):
+            value = getattr(sh, stage)
+            try:
+                resolve_inside(base, value)
+            except UnsafePath as e:
+                where.setdefault((value, str(e)), []).append(f"materials.{key}.shader.{stage}")
+    out = []
+    for (value, why), paths in where.items():
+        if why == "not a regular file":
+            why += " (a FIFO, device or folder cannot be a shader)"
+        code = "unsafe_path" if is_escape(why) else "scene_error"
+        also = f" (also {', '.join(paths[1:])})" if len(paths) > 1 else ""
+        out.append(Finding(code, None, f"{scene_rel}: {paths[0]}: {value}: {why}{also}",
+                           {"file": scene_rel, "shader": value, "paths": paths}))
+    said = sorted({p for paths in where.values() for p in paths})  # as resolve names them
+    return out, said
 
 
 def _load(ctx: Context, root: Path, scene: Scene, scene_path: Path, scene_rel: str,
@@ -249,11 +306,13 @@ def _load(ctx: Context, root: Path, scene: Scene, scene_path: Path, scene_rel: s
     # the rubric decides sizes; quality knobs off (they change no silhouette and cost memory)
     scene = scene.model_copy(update={"render": scene.render.model_copy(
         update={"msaa": 0, "supersample": 1})})
-    try:
+    unreadable, said = _shader_files(scene, scene_path.parent, scene_rel)
+    try:  # refuses the unreadable shader files too: said above, with their names
         resolved = resolve(scene, scene_path, ctx.meshes, "scene")
     except SceneError as e:
-        out.append(Finding("scene_error", None, ctx.text(str(e)), {"file": scene_rel}))
-        return None, out
+        return None, out + unreadable + scene_findings(ctx, e, scene_rel, said)
+    if unreadable:
+        return None, out + unreadable
     triangles = sum(it.mesh.triangles for it in resolved.items)
     if triangles > rubric.limits.triangles:
         out.append(Finding("limit_triangles", None,
@@ -281,6 +340,7 @@ def _load(ctx: Context, root: Path, scene: Scene, scene_path: Path, scene_rel: s
                            f"{files.naming_hint(rubric)}; or put the word in the material's "
                            "name", {"materials": sorted({b.material for b in nameless})}))
     sub = Submission(root, scene_rel, resolved, bodies)
+    logs: set[str] = set()  #: compile logs said
     for spec in resolved.programs:
         try:
             sub.programs[spec] = ctx.gpu.program(spec)
@@ -288,11 +348,19 @@ def _load(ctx: Context, root: Path, scene: Scene, scene_path: Path, scene_rel: s
             msg = ctx.text(str(e))
             sub.broken[spec] = msg
             sub.failed[spec] = _what_failed(ctx, spec, e, msg)
-            if any(f.message == msg for f in out):
+            if msg in logs:
                 continue  # one vertex shader shared by several programs: said once
+            logs.add(msg)
             code = "unsafe_path" if "#include" in msg and is_escape(msg) else "compile_error"
-            out.append(Finding(code, None, msg, {"program": ctx.text(spec.label),
-                                                 "lines": msg.splitlines()[:20]}))
+            # the first error is the one to fix (the rest often follow from it): the message;
+            # the log's lines in the evidence
+            lines = [ln for ln in msg.splitlines() if ln.strip()] or [msg.strip()]
+            more = (f" (and {len(lines) - 1} more line{'s' if len(lines) > 2 else ''} of the "
+                    "compiler's log in this finding's evidence" + (
+                        f"; the first {MAX_EVIDENCE} lines" if len(lines) > MAX_EVIDENCE
+                        else "") + ")" if len(lines) > 1 else "")
+            out.append(Finding(code, None, lines[0] + more, {"program": ctx.text(spec.label),
+                                                             "lines": lines[:MAX_EVIDENCE]}))
     return sub, out
 
 
@@ -353,7 +421,7 @@ def _without_scene(ctx: Context, root: Path, why: str) -> tuple[Submission | Non
     try:
         scene = validate_scene(files.rubric_scene(rubric, pairing.programs), label)
     except SceneError as e:
-        return None, [note, *out, Finding("scene_error", None, ctx.text(str(e)))]
+        return None, [note, *out, *scene_findings(ctx, e, label)]
     return _load(ctx, root, scene, root / rel, label, {r: r for r in pairing.programs},
                  [note, *out])
 
@@ -802,7 +870,7 @@ def grade_deform(ctx: Context, sub: Submission, item: DeformItem) -> ItemResult:
         try:
             frame = renderer.render(w, h, capture=True)
         except BatchrenderError as e:
-            errors.append(f"{size}: {ctx.text(str(e))}")
+            errors.append(f"{size}: {one_line(ctx.text(str(e)))}")
             continue
         if frame.capture is not None:
             by_size[size] = checker(frame.capture, frame.supersample)

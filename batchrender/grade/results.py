@@ -68,6 +68,11 @@ def rounded(obj: Any, digits: int = 6) -> Any:
     return str(obj)
 
 
+def one_line(text: str) -> str:
+    """A message of several lines as one (its lines joined by "; "): a finding is one line."""
+    return "; ".join(ln.strip() for ln in text.splitlines() if ln.strip()) or text.strip()
+
+
 @dataclass
 class Finding:
     code: str

@@ -82,7 +82,7 @@ def _grade(job: Job, gpu: object, conn: Connection) -> None:
     from ..gl.resources import Gpu
     from ..meshes import MeshLibrary
     from .graders import GRADERS, Context, needs_gl, not_run, preflight, thumbnail
-    from .results import Finding
+    from .results import Finding, one_line
 
     assert isinstance(gpu, Gpu)
     folder = Path(job.folder)
@@ -106,12 +106,14 @@ def _grade(job: Job, gpu: object, conn: Connection) -> None:
             except BatchrenderError as e:
                 result = not_run(item, "render failed")
                 result.status = "fail"
-                result.findings.append(Finding("render_error", item.id, ctx.text(str(e))))
+                result.findings.append(Finding("render_error", item.id,
+                                               one_line(ctx.text(str(e)))))
             except Exception as e:
                 result = not_run(item, "internal error")
                 result.status = "fail"
                 result.findings.append(Finding(
-                    "internal_error", item.id, f"{type(e).__name__}: {ctx.text(str(e))}",
+                    "internal_error", item.id,
+                    f"{type(e).__name__}: {one_line(ctx.text(str(e)))}",
                     {"trace": ctx.text(traceback.format_exc(limit=6))}))
         results.append(result)
         conn.send(("item", result))
