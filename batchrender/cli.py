@@ -9,6 +9,7 @@ and ``validate`` start fast.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import importlib
 import json
@@ -175,11 +176,13 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     from .sandbox import driver_cache_env
 
     cache = driver_cache_env(args.out, os.environ)  # before any context or worker is made
-    for folder in cache.values():  # Mesa makes only the last folder, and says so on stderr
+    made: list[Path] = []
+    for folder in map(Path, cache.values()):  # Mesa makes only the last folder (and says so)
+        made = [p for p in (folder, *folder.parents) if not p.exists() and not p.is_symlink()]
         try:
-            Path(folder).mkdir(parents=True, exist_ok=True)
+            folder.mkdir(parents=True, exist_ok=True)
         except OSError:
-            cache = {"MESA_SHADER_CACHE_DISABLE": "true"}
+            cache, made = {"MESA_SHADER_CACHE_DISABLE": "true"}, []
     before = {k: os.environ.get(k) for k in cache}
     os.environ.update(cache)
     try:
@@ -190,6 +193,9 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+        for p in made:  # nothing rendered (no context): the folders made for the cache go
+            with contextlib.suppress(OSError):
+                p.rmdir()  # only when empty, deepest first
 
 
 def _render_in(args: argparse.Namespace, as_program: bool) -> int:

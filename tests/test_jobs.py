@@ -27,6 +27,7 @@ from batchrender.executors.pool import ProcessPool
 from batchrender.meshes import MeshLibrary
 from batchrender.plan import plan
 from batchrender.records import TIMING_FIELDS, FrameRecord
+from batchrender.sandbox import DRIVER_CACHE
 from batchrender.threads import lp_threads_for
 
 SIZES = ["64x48", "48x64", "96x54"]
@@ -56,10 +57,14 @@ def without_timings(doc: Any) -> Any:
 
 
 def assert_same_outputs(a: Path, b: Path) -> int:
-    """Every file under ``a`` and ``b``: the same set; PNGs byte for byte; JSON documents
+    """Every file under ``a`` and ``b`` but the driver's shader cache (``.cache``: what
+    Mesa keeps, not what the batch wrote): the same set; PNGs byte for byte; JSON documents
     equal without timings (report.json also without its ``run``). Returns the PNG count."""
-    files_a = sorted(p.relative_to(a).as_posix() for p in a.rglob("*") if p.is_file())
-    files_b = sorted(p.relative_to(b).as_posix() for p in b.rglob("*") if p.is_file())
+    def outputs(d: Path) -> list[str]:
+        return sorted(p.relative_to(d).as_posix() for p in d.rglob("*")
+                      if p.is_file() and p.relative_to(d).parts[0] != DRIVER_CACHE)
+
+    files_a, files_b = outputs(a), outputs(b)
     assert files_a == files_b
     pngs = 0
     for rel in files_a:

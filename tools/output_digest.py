@@ -68,8 +68,8 @@ def digest(tmp: Path) -> dict[str, str]:
         out[f"<stdout of {name}>"] = hashlib.sha256(text.encode()).hexdigest()
     for path in sorted(p for p in tmp.rglob("*") if p.is_file()):
         rel = str(path.relative_to(tmp))
-        if path.name == "timing.json":
-            continue
+        if path.name == "timing.json" or ".cache" in path.relative_to(tmp).parts:
+            continue  # measured durations; the GL driver's shader cache (not an output)
         out[rel] = _digest_file(path)
     return out
 
