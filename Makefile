@@ -46,8 +46,10 @@ bench: $(BENCH_STAMP)
 	$(BIN)/python -m bench.encoders
 	$(BIN)/python -m bench.accuracy --plot $(OUT)/bench/accuracy.png --json $(OUT)/bench/accuracy.json
 	$(BIN)/python -m bench.grading
+	$(BIN)/python -m bench.fit_trust
 	$(BIN)/python -m bench.check_cost
 	$(BIN)/python -m bench.check_trust --out $(OUT)/bench/check_trust
+	$(BIN)/python -m bench.hostile --json $(OUT)/bench/hostile.json
 	$(BIN)/python -m bench.throughput
 
 clean:
