@@ -43,11 +43,15 @@ def _is_frame_record(name: str) -> bool:
     return name.endswith(".json") and is_size(name.removesuffix(".json"))
 
 
-def read_record(path: Path) -> Any:
+def read_record(path: Path, root: Path | None = None) -> Any:
     """The JSON of a record file, read as strictly as a scene: a regular file of at most
-    :data:`MAX_RECORD_BYTES`, no duplicate keys, ``NaN``, ``Infinity`` or overflowing
-    numbers. ValueError saying what was wrong (each problem with its JSON path)."""
+    :data:`MAX_RECORD_BYTES` (inside ``root``, links resolved, when given), no duplicate
+    keys, ``NaN``, ``Infinity`` or overflowing numbers. ValueError saying what was wrong
+    (each problem with its JSON path)."""
     try:
+        if root is not None and not Path(os.path.realpath(path)).is_relative_to(
+                os.path.realpath(root)):
+            raise ValueError(f"leads outside {root} (through a link): not read")
         if not stat.S_ISREG(path.stat().st_mode):  # read_limited checks again, on the open file
             raise ValueError("not a regular file (a folder, FIFO or device cannot be a record)")
         raw = read_limited(path, MAX_RECORD_BYTES)
@@ -83,7 +87,7 @@ def gather(out_dir: Path) -> list[SceneRecord]:
         rec = SceneRecord(d.name, "")
         if has_meta:
             try:
-                rec = SceneRecord.from_meta(read_record(meta))
+                rec = SceneRecord.from_meta(read_record(meta, out_dir))
             except (ValueError, TypeError, KeyError, AttributeError, RecursionError) as e:
                 rec.status, rec.error = "failed", f"{meta}: unreadable scene record: {e}"
         else:
@@ -91,7 +95,7 @@ def gather(out_dir: Path) -> list[SceneRecord]:
         rec.check = None
         for f in frame_files:
             try:
-                fr = FrameRecord.from_dict(read_record(f))
+                fr = FrameRecord.from_dict(read_record(f, out_dir))
             except (ValueError, TypeError, KeyError, AttributeError, RecursionError) as e:
                 fr = FrameRecord(d.name, f.stem, status="failed",
                                  error=f"{f}: unreadable frame record: {e}")

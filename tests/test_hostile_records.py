@@ -193,6 +193,10 @@ SPECIAL: dict[str, tuple[Any, str]] = {
                            "cannot read: No such file or directory"),
     "a symlink loop": (lambda p: p.symlink_to(p.name),
                        "cannot read: Too many levels of symbolic links"),
+    # a record outside OUT is not read, whatever it holds (here: a valid-looking one)
+    "a link out of OUT": (lambda p: ((p.parents[2] / "elsewhere.json").write_text("{}"),
+                                     p.symlink_to(p.parents[2] / "elsewhere.json")),
+                          "leads outside"),
     # one byte over the limit, sparse: refused by its size (fstat), before any is read
     "64 MiB + 1 sparse": (lambda p: _sparse(p, (64 << 20) + 1),
                           "file is 67108865 bytes; at most 67108864"),
