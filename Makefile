@@ -43,6 +43,7 @@ bench: $(BENCH_STAMP)
 	$(BIN)/python -m bench.hard_cases
 	$(BIN)/python -m bench.exact_sphere
 	$(BIN)/python -m bench.compile_check
+	$(BIN)/python -m bench.driver_cache
 	$(BIN)/python -m bench.encoders
 	$(BIN)/python -m bench.accuracy --plot $(OUT)/bench/accuracy.png --json $(OUT)/bench/accuracy.json
 	$(BIN)/python -m bench.grading
