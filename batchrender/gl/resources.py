@@ -121,6 +121,7 @@ class Gpu:
         return hit
 
     def _build(self, spec: ProgramSpec, fragment_override: str | None) -> Program:
+        self.activate()  # a caller may build before rendering (tests, the grader's probes)
         program = build_program(self.ctx, spec, fragment_override, self.aliases,
                                 check=self.compile_check)
         self.compiled.append(spec.label + (f" ({fragment_override})" if fragment_override else ""))
