@@ -57,6 +57,7 @@ figcaption { font-size: .85em; margin-top: .3em; }
 .ok { color: #1a6b1a; } .bad { color: #b11; }
 .placeholder { display: flex; align-items: center; justify-content: center; color: #fff;
                background: #a11; font-size: .8em; padding: .3em; text-align: center; }
+.placeholder.stopped { background: #777; }
 ol.failures { margin: .3em 0 0; padding-left: 1.6em; font-size: .8em; color: #a11; }
 .notes { font-size: .8em; color: #555; margin: .6em 0 0; }
 pre { white-space: pre-wrap; font-size: .85em; color: #a11; margin: .3em 0 0; }
@@ -160,7 +161,8 @@ def _scene_html(rec: SceneRecord, check: SceneCheck | None) -> str:
                          f'at {fr.size}" width="{tw}" height="{th}"></a>{marks}</div>')
         else:
             err = html.escape((fr.error or "not rendered").splitlines()[0][:160])
-            parts.append(f'<div class="thumb failed placeholder" style="{style}">{err}</div>')
+            kind = "stopped" if fr.status == INTERRUPTED else "failed"  # grey, not red
+            parts.append(f'<div class="thumb {kind} placeholder" style="{style}">{err}</div>')
         if fr.status == INTERRUPTED:
             caption = "– not rendered (the run was interrupted)"
         elif fr.status != "ok":

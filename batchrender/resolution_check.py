@@ -15,7 +15,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from .frame_check import BodyMeasure
-from .records import EXTENT, POSITION, Failure, SceneCheck, SceneRecord
+from .records import EXTENT, INTERRUPTED, POSITION, Failure, SceneCheck, SceneRecord
 from .sizes import frame_height, size_key
 
 EDGES = ("x0", "y0", "x1", "y1")
@@ -119,7 +119,9 @@ def check_scenes(scenes: Iterable[SceneRecord]) -> list[SceneCheck]:
         by_size: dict[str, list[BodyMeasure]] = {}
         unmeasured: dict[str, str] = {}
         for fr in rec.frames:
-            if fr.status != "ok":
+            if fr.status == INTERRUPTED:
+                unmeasured[fr.size] = "not rendered: the run was interrupted first"
+            elif fr.status != "ok":
                 unmeasured[fr.size] = "the frame failed to render"
             elif fr.bodies is None:
                 unmeasured[fr.size] = "rendered without measures (--no-check)"

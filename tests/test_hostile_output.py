@@ -314,6 +314,9 @@ def _interrupted(tmp_path: Path, good: Path, capsys: pytest.CaptureFixture[str],
     page = (out / "index.html").read_text()
     later = page[page.index('data-scene="later"'):]
     assert 'data-status="interrupted"' in later[:200] and "not rendered" in later
+    assert 'class="thumb stopped placeholder"' in later and "thumb failed" not in later
+    assert by["later"]["check"]["unmeasured"] == {
+        "64x48": "not rendered: the run was interrupted first"}
 
 
 @pytest.mark.gl
