@@ -26,9 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +38,7 @@ from batchrender.render import SceneRenderer
 from batchrender.resolve import ResolvedScene, resolve
 from batchrender.scene import Scene, load_scene, parse_scene
 from batchrender.sizes import parse_size
-from bench.support.background import quiet_rounds, wait_quiet
+from bench.support.background import frame_medians, wait_quiet
 from bench.support.report import machine_line, table
 from bench.support.workload import ROOT, SCENES
 
@@ -100,22 +98,8 @@ def main(argv: list[str] | None = None) -> int:
         renderers = {k: SceneRenderer(gpu, r) for k, r in variants.items()}
         images = {k: r.render(w, h).rgb.astype(np.int16) for k, r in renderers.items()}
         diff = int(np.abs(images["minimal"] - images["all-effects"]).max())
-        for r in renderers.values():
-            for _ in range(2):
-                r.render(w, h)
-        def one_round(renderers: dict[str, SceneRenderer] = renderers
-                      ) -> dict[str, tuple[float, float]]:
-            out = {}
-            for k, r in renderers.items():  # alternating minimal / all-effects
-                t0 = time.perf_counter()
-                f = r.render(w, h)
-                out[k] = (f.draw_ms, (time.perf_counter() - t0) * 1e3)
-            return out
-
-        rounds, note = quiet_rounds(one_round, args.repeat)
+        med, note = frame_medians(renderers, w, h, args.repeat)
         notes.append(f"- {name}: {note}")
-        med = {k: (statistics.median(r[k][0] for r in rounds),
-                   statistics.median(r[k][1] for r in rounds)) for k in renderers}
         (d_min, f_min), (d_all, f_all) = med["minimal"], med["all-effects"]
         n_min = len(variants["minimal"].programs)
         rows.append([name, len(variants["minimal"].items), n_min,

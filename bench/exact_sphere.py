@@ -26,16 +26,14 @@ from __future__ import annotations
 import argparse
 import copy
 import json
-import statistics
 import sys
-import time
 from typing import Any
 
 from batchrender import api
 from batchrender.gl.resources import Gpu
 from batchrender.render import SceneRenderer
 from batchrender.sizes import parse_size
-from bench.support.background import quiet_rounds, wait_quiet
+from bench.support.background import frame_medians, wait_quiet
 from bench.support.report import machine_line, table
 from bench.support.workload import SCENES
 
@@ -101,23 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, base in scenes.items():
         renderers = {k: SceneRenderer(gpu, api.load(variant(base, ex, samples if m else 0)))
                      for k, ex, m in VARIANTS}
-        for r in renderers.values():
-            for _ in range(2):
-                r.render(w, h)
-
-        def one_round(renderers: dict[str, SceneRenderer] = renderers
-                      ) -> dict[str, tuple[float, float]]:
-            out = {}
-            for k, r in renderers.items():  # interleaved: drift hits every variant alike
-                t0 = time.perf_counter()
-                f = r.render(w, h)
-                out[k] = (f.draw_ms, (time.perf_counter() - t0) * 1e3)
-            return out
-
-        rounds, note = quiet_rounds(one_round, args.repeat)
+        med, note = frame_medians(renderers, w, h, args.repeat)
         notes.append(f"- {name}: {note}")
-        med = {k: (statistics.median(r[k][0] for r in rounds),
-                   statistics.median(r[k][1] for r in rounds)) for k in renderers}
         for r in renderers.values():
             r.close()
         for course, exact in (("course", "exact"), ("course MSAA", "exact MSAA")):

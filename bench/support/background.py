@@ -6,10 +6,11 @@ from __future__ import annotations
 
 import os
 import resource
+import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, Protocol, TypeVar
 
 
 def busy_cpu_s() -> float:
@@ -82,3 +83,30 @@ def quiet_rounds(run_round: Callable[[], T], wanted: int, limit: float = 10.0,
     return [r for r, _ in results], (
         f"DISTURBED: only {len(quiet)} of {len(results)} rounds were quiet; all kept, "
         f"background {mean_bg:.0f} % of a core")
+
+
+class _Renders(Protocol):
+    def render(self, width: int, height: int) -> Any: ...  # a Frame: .draw_ms
+
+
+def frame_medians(renderers: Mapping[str, _Renders], width: int, height: int, wanted: int,
+                  warmup: int = 2) -> tuple[dict[str, tuple[float, float]], str]:
+    """Each renderer's median frame at ``width`` × ``height``: (draw ms, whole frame ms by
+    the wall clock), over ``wanted`` quiet rounds (:func:`quiet_rounds`), each round one
+    frame of every renderer in turn (interleaved: the machine's drift hits them alike),
+    after ``warmup`` frames each. Also the line saying how quiet the rounds were."""
+    for r in renderers.values():
+        for _ in range(warmup):
+            r.render(width, height)
+
+    def one_round() -> dict[str, tuple[float, float]]:
+        out = {}
+        for k, r in renderers.items():
+            t0 = time.perf_counter()
+            f = r.render(width, height)
+            out[k] = (f.draw_ms, (time.perf_counter() - t0) * 1e3)
+        return out
+
+    rounds, note = quiet_rounds(one_round, wanted)
+    return {k: (statistics.median(r[k][0] for r in rounds),
+                statistics.median(r[k][1] for r in rounds)) for k in renderers}, note
