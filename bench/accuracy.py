@@ -51,8 +51,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import ctypes
-import ctypes.util
 import hashlib
 import json
 import statistics
@@ -181,23 +179,6 @@ def box_down(img: Image8, k: int) -> Image8:
     h, w, c = img.shape[0] // k, img.shape[1] // k, img.shape[2]
     s = img.reshape(h, k, w, k, c).sum(axis=(1, 3), dtype=np.uint32)
     out: Image8 = ((s + (k * k) // 2) // (k * k)).astype(np.uint8)
-    return out
-
-
-def sample_positions(gpu: Gpu, samples: int) -> list[tuple[float, float]]:
-    """The context's MSAA sample positions in a pixel (x right, y up, in [0, 1])."""
-    egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
-    egl.eglGetProcAddress.restype = ctypes.c_void_p
-    egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
-    addr = egl.eglGetProcAddress(b"glGetMultisamplefv")
-    get = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint,
-                           ctypes.POINTER(ctypes.c_float))(addr)
-    gpu.framebuffer("color", 8, 8, samples).use()
-    pos = (ctypes.c_float * 2)()
-    out = []
-    for i in range(samples):
-        get(0x8E50, i, pos)  # GL_SAMPLE_POSITION
-        out.append((float(pos[0]), float(pos[1])))
     return out
 
 
@@ -408,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
 
     gpu = Gpu()
     n = gpu.info.max_samples
-    positions = sample_positions(gpu, n) if n > 1 else []
+    positions = gpu.sample_positions(n) if n > 1 else []
     bases = {"four spheres": lecture("lecture_1_four_spheres.json"),
              "wrong side": lecture("lecture_2_wrong_side.json")}
     bases["four spheres, 1e5 out"] = moved(bases["four spheres"], FAR)

@@ -10,7 +10,6 @@ context's sample positions inside the ellipse, counted here in float64.
 from __future__ import annotations
 
 import copy
-import ctypes
 import json
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,6 @@ from reference import render_reference
 from batchrender import api
 from batchrender.batch import run_batch
 from batchrender.errors import SceneError
-from batchrender.gl.entry_points import gl_function
 from batchrender.gl.resources import Gpu
 from batchrender.meshes import MeshLibrary, builtin
 from batchrender.render import SceneRenderer
@@ -302,20 +300,6 @@ def test_the_targets_at_1080p(gpu: Any, which: str) -> None:
     assert c["covered"] > 80_000
 
 
-def sample_positions(gpu: Any, samples: int) -> list[tuple[float, float]]:
-    """The context's MSAA sample positions in a pixel (x right, y up), asked of GL."""
-    gpu.activate()
-    get = gl_function("glGetMultisamplefv", ctypes.c_uint, ctypes.c_uint,
-                      ctypes.POINTER(ctypes.c_float))
-    gpu.framebuffer("color", 8, 8, samples).use()
-    pos = (ctypes.c_float * 2)()
-    out = []
-    for i in range(samples):
-        get(0x8E50, i, pos)  # GL_SAMPLE_POSITION
-        out.append((float(pos[0]), float(pos[1])))
-    return out
-
-
 @pytest.mark.gl
 def test_the_msaa_edge_is_covered_per_sample(gpu: Any) -> None:
     """A white ellipsoid on black with MSAA 4: every pixel holds 255 · k / 4, k the number
@@ -330,7 +314,7 @@ def test_the_msaa_edge_is_covered_per_sample(gpu: Any) -> None:
     s["materials"]["m"]["color"] = [1, 1, 1]
     rgb, _ = render(gpu, s, w, h)
     assert gpu.ctx.error == "GL_NO_ERROR"
-    positions = sample_positions(gpu, 4)
+    positions = gpu.sample_positions(4)
     assert len(set(positions)) == 4
     t = np.tan(np.radians(30))
     inside = np.zeros((h, w), int)

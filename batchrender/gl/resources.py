@@ -20,6 +20,7 @@ depth.
 
 from __future__ import annotations
 
+import ctypes
 import weakref
 from collections import OrderedDict
 from typing import Any
@@ -33,6 +34,7 @@ from ..meshes import MeshData
 from . import context
 from .calls import DirectCalls, FeedbackCalls
 from .compile_check import CompileCheck
+from .entry_points import gl_function
 from .lru import LruCache
 from .programs import Program, build_program
 
@@ -252,6 +254,21 @@ class Gpu:
         size = width * height * max(samples, 1) * (texel + 4)  # colour + depth per sample
         self._fbos.put(key, (fbo, [color, depth]), size)
         return fbo
+
+    def sample_positions(self, samples: int) -> list[tuple[float, float]]:
+        """Where this context puts the samples of a ``samples``-times multisampled pixel:
+        (x right, y up) in [0, 1] each, in sample order (``GL_SAMPLE_POSITION``; for the
+        benchmarks' and tests' references of a per-sample edge)."""
+        self.activate()
+        get = gl_function("glGetMultisamplefv", ctypes.c_uint, ctypes.c_uint,
+                          ctypes.POINTER(ctypes.c_float))
+        self.framebuffer("color", 8, 8, samples).use()
+        pos = (ctypes.c_float * 2)()
+        out = []
+        for i in range(samples):
+            get(0x8E50, i, pos)  # GL_SAMPLE_POSITION
+            out.append((float(pos[0]), float(pos[1])))
+        return out
 
     def resolve(self, dst: moderngl.Framebuffer, src: moderngl.Framebuffer) -> None:
         """Resolve the multisampled ``src`` into ``dst`` (same size): the colour alone where
