@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from batchrender.meshes import (
     MeshData,
@@ -509,3 +511,28 @@ def test_an_obj_mtllib_is_not_read(tmp_path: Path) -> None:
     old = age()
     load_file(tmp_path / "sub" / "t.obj", FileMesh(file="t.obj"))
     assert secret.stat().st_atime_ns == old
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.lists(st.tuples(st.integers(-3, 3), st.sampled_from(["", "/1", "//1",
+                                                                       "/1/1", "/{i}/{i}"])),
+                         min_size=3, max_size=5), min_size=1, max_size=4),
+       st.sampled_from([" ", "  ", "\t"]), st.sampled_from(["\n", "\r\n"]))
+def test_an_obj_face_is_refused_exactly_when_it_names_index_0(
+        faces: list[list[tuple[int, str]]], sep: str, eol: str) -> None:
+    """Generated face lines (1-based, negative and 0 indices; v, v/vt, v//vn, v/vt/vn; any
+    spacing and line ends): refused iff some reference is 0, at that face's line."""
+    from batchrender.meshes import _check_obj_indices
+
+    lines = [TRI.rstrip("\n").replace("\n", eol)]
+    for face in faces:
+        refs = [f"{i}{tail.format(i=i)}" for i, tail in face]
+        lines.append("f" + sep + sep.join(refs))
+    data = (eol.join(lines) + eol).encode()
+    bad = [n for n, face in enumerate(faces, start=4)
+           if any(i == 0 for i, _ in face)]
+    if bad:
+        with pytest.raises(MeshError, match=rf"^line {bad[0]}: face index 0"):
+            _check_obj_indices(data)
+    else:
+        _check_obj_indices(data)
