@@ -86,13 +86,19 @@ DEFAULT_ALIASES: dict[str, tuple[str, ...]] = {
 
 
 @cache
+@cache
 def shader_dir() -> Path:
-    """The built-in shaders: inside the installed package, else the source tree's top level."""
+    """The built-in shaders: inside the installed package, else the source tree's top level
+    (looked up once: every program spec and compile-check asks)."""
     here = Path(__file__).resolve().parent
     for candidate in (here / "shaders", here.parent / "shaders"):
         if (candidate / "lit.frag").is_file():
             return candidate
     raise FileNotFoundError(f"built-in shaders not found next to {here}")
+
+
+#: the analytic sphere's shaders, in shader_dir()
+EXACT_SPHERE = ("sphere_exact.vert", "sphere_exact.frag")
 
 
 @dataclass(frozen=True)
@@ -106,6 +112,12 @@ class ProgramSpec:
     fragment: Path
     defines: tuple[tuple[str, int], ...] = ()
     root: Path | None = None
+
+    @property
+    def exact_sphere(self) -> bool:
+        """Whether this is the analytic sphere's program (its fragment shader finds the
+        surface; its bound is drawn with clip distances and, beyond the near plane, culled)."""
+        return self.fragment == shader_dir() / EXACT_SPHERE[1]
 
     @property
     def label(self) -> str:

@@ -27,7 +27,7 @@ from .errors import LimitExceeded
 from .gl.binding import MV, MVP, VP
 from .gl.programs import Program
 from .gl.resources import Gpu, f32, i32
-from .glsl import ProgramSpec, shader_dir
+from .glsl import ProgramSpec
 from .resolve import SPECULAR, DrawItem, ResolvedScene
 from .sizes import side_too_big, size_text, supersampled_too_big
 
@@ -217,15 +217,11 @@ def _draws(scene: ResolvedScene, camera: Camera) -> list[_Draw]:
             ("specularModel", i32(SPECULAR.get(str(m.shader), 0))),
             ("unlitMaterial", i32(int(m.shader == "constant"))),
         )
-        exact = _exact_sphere(it)
+        exact = it.program.exact_sphere
         cull = exact and _beyond_near(it.world, scene.view, camera.near)
         out.append(_Draw(it, tf.to_gl(model), tf.to_gl(tf.normal_for_gl(normal)), mat, model,
                          cull, exact))
     return out
-
-
-def _exact_sphere(item: DrawItem) -> bool:
-    return item.program.fragment == shader_dir() / "sphere_exact.frag"
 
 
 def _beyond_near(world: tf.Mat4, view: tf.Mat4, near: float) -> bool:

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import transforms as tf
 from .errors import Issue, SceneError
-from .glsl import ProgramSpec, shader_dir
+from .glsl import EXACT_SPHERE, ProgramSpec, shader_dir
 from .meshes import MeshData, MeshError, MeshLibrary
 from .sandbox import UnsafePath, resolve_inside
 from .scene import (
@@ -174,7 +174,7 @@ def exact_sphere_program(scene: Scene, material: Material,
     ``shading: "vertex"`` or a custom shader is refused on it: :func:`_exact_sphere_refusal`);
     constant: the colour only."""
     d = shader_dir()
-    vert, frag = d / "sphere_exact.vert", d / "sphere_exact.frag"
+    vert, frag = (d / f for f in EXACT_SPHERE)
     # the per-sample outline only where MSAA is asked for (it costs even when unused)
     msaa = (("MSAA", 1),) if scene.render.msaa > 1 else ()
     if all_effects:

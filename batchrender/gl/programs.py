@@ -113,7 +113,7 @@ def build_program(ctx: moderngl.Context, spec: ProgramSpec, fragment_override: s
     vs = expand(spec.vertex, spec.defines, root, stage="vertex")  # a #type file's section
     frag = shader_dir() / fragment_override if fragment_override else spec.fragment
     defines = spec.defines
-    if fragment_override == "id.frag" and spec.fragment == shader_dir() / "sphere_exact.frag":
+    if fragment_override == "id.frag" and spec.exact_sphere:
         # the analytic sphere's id: its own fragment shader (the bound would cover the
         # whole cube), writing objectId where the ray hits
         frag, defines = spec.fragment, (*defines, ("EXACT_ID", 1))
