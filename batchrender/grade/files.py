@@ -38,7 +38,7 @@ from typing import Any
 from ..errors import ShaderError
 from ..glsl import read_source, split_lines, stages_in
 from ..sandbox import UnsafePath, resolve_inside
-from .rubric import DeformItem, LeakItem, MatchItem, Rubric, SceneShadersItem
+from .rubric import DeformItem, LeakItem, MatchItem, Rubric
 
 VERTEX_EXTENSIONS = (".vert", ".vs", ".vsh")
 FRAGMENT_EXTENSIONS = (".frag", ".fs", ".fsh")
@@ -210,7 +210,6 @@ class Pairing:
     unnamed: list[str] = field(default_factory=list)  #: fragment files whose role is unknown
     unpaired: list[str] = field(default_factory=list)  #: fragment files without a vertex shader
     extra: dict[str, list[str]] = field(default_factory=dict)  #: role → files not graded
-    vertex_files: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return {"programs": {r: list(p) for r, p in self.programs.items()},
@@ -237,7 +236,7 @@ def _vertex_for(frag: ShaderFile, vertices: list[ShaderFile]) -> str | None:
 
 def pair(files: list[ShaderFile], rubric: Rubric) -> Pairing:
     """Programs by role (see the module docstring); every file in order of its path."""
-    out = Pairing(vertex_files=[f.rel for f in files if f.stage == "vertex"])
+    out = Pairing()
     vertices = [f for f in files if f.stage == "vertex"]
     found: dict[str, list[tuple[str, str]]] = {}
     for f in files:
@@ -260,8 +259,8 @@ def pair(files: list[ShaderFile], rubric: Rubric) -> Pairing:
 
 
 # ---- the rubric's scene ------------------------------------------------------------------------
-_DEFAULT_CAMERA = {"eye": [0, 0, 8], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 60,
-                   "near": 0.1, "far": 100}
+_DEFAULT_CAMERA: dict[str, Any] = {"eye": [0, 0, 8], "target": [0, 0, 0], "up": [0, 1, 0],
+                                   "fov_y": 60, "near": 0.1, "far": 100}
 _MATERIAL_KEYS = ("color", "ambient", "diffuse", "specular", "shininess")
 
 
@@ -291,14 +290,6 @@ def _cross(a: list[float], b: list[float]) -> list[float]:
 def _unit(a: list[float]) -> list[float]:
     n = math.sqrt(sum(x * x for x in a))
     return [x / n for x in a] if n > 0 else a
-
-
-def rubric_roles(rubric: Rubric) -> list[str]:
-    """The roles the rubric's scene check asks for (else every role of the rubric)."""
-    for item in rubric.items:
-        if isinstance(item, SceneShadersItem):
-            return list(item.roles)
-    return list(rubric.submission.roles)
 
 
 def rubric_scene(rubric: Rubric, programs: dict[str, tuple[str, str]]) -> dict[str, Any]:

@@ -28,9 +28,8 @@ from ..validation import MISSING, Model, explained, strict_json, unknown_key
 
 ROLES = ("constant", "lambert", "phong", "blinn")
 Role = Literal["constant", "lambert", "phong", "blinn"]
-#: inputs a rubric may require: attributes by role, uniforms by canonical name
+#: the inputs a rubric may require that are attributes (fed by role)
 ATTRIBUTE_INPUTS = ("position", "normal")
-UNIFORM_INPUTS = tuple(k for k in DEFAULT_ALIASES if k != "objectId")
 Input = Literal[
     "position", "normal", "modelMatrix", "viewMatrix", "projectionMatrix", "normalMatrix",
     "cameraPosition", "lightPosition", "lightColor", "lightAttenuation", "materialColor",
