@@ -67,7 +67,8 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--junit", type=Path, metavar="FILE",
                    help="also write JUnit XML: one test case per scene × size × check")
     r.add_argument("--no-check", action="store_true",
-                   help="skip the id pass, the measures and the resolution check")
+                   help="skip the capture of the vertex positions, the measures and the "
+                        "resolution check")
 
     v = sub.add_parser("validate", help="validate scenes without rendering")
     v.add_argument("scenes", nargs="+", type=Path, metavar="SCENE")

@@ -115,16 +115,6 @@ class BodyMeasure:
                    number("extent_slack_px", 0.0))
 
 
-def _four(v: Any) -> tuple[float, float, float, float]:
-    a, b, c, e = (float(x) for x in v)
-    return (a, b, c, e)
-
-
-def _two(v: Any) -> tuple[float, float]:
-    a, b = (float(x) for x in v)
-    return (a, b)
-
-
 class FrameChecker:
     """Checks one resolved scene's frames; the camera basis is worked out once."""
 

@@ -86,7 +86,6 @@ DEFAULT_ALIASES: dict[str, tuple[str, ...]] = {
 
 
 @cache
-@cache
 def shader_dir() -> Path:
     """The built-in shaders: inside the installed package, else the source tree's top level
     (looked up once: every program spec and compile-check asks)."""

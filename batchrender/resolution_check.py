@@ -97,11 +97,6 @@ def _agree(scene: str, name: str, frames: Sequence[tuple[str, BodyMeasure]],
     return worst
 
 
-def compare(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> list[Failure]:
-    """The failures of :func:`evaluate`; empty when every frame and every extent agrees."""
-    return evaluate(scene, by_size).failures
-
-
 def check_scenes(scenes: Iterable[SceneRecord]) -> list[SceneCheck]:
     """Run the check over each scene's measured frames and store it in ``rec.check``. A
     scene whose frames show different versions of it (stale frames left in a folder) is

@@ -1,6 +1,6 @@
 """Validated scene → resolved scene: meshes loaded, world matrices composed, programs named.
 
-The object tree is a composite: :func:`_resolve_node` passes its parent's world matrix
+The object tree is a composite: :func:`_walk` passes a node's parent's world matrix
 down once (``world = parent @ own``), so every :class:`DrawItem` carries its final float64
 world and normal matrices. A resolved scene is immutable and holds no GL handles; the
 renderer maps its :class:`~batchrender.meshes.MeshData` and

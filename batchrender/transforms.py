@@ -172,10 +172,6 @@ def to_gl(m: NDArray[np.float64]) -> bytes:
     return np.ascontiguousarray(m.T, dtype=np.float32).tobytes()
 
 
-def is_finite(*arrays: NDArray[np.float64]) -> bool:
-    return all(bool(np.all(np.isfinite(a))) for a in arrays)
-
-
 FLOAT32_MAX = float(np.finfo(np.float32).max)  #: 3.4e38
 
 

@@ -10,18 +10,18 @@ Dask cluster. Whichever runs them, every executor
   (``records.TIMING_FIELDS``), however it ran.
 
 :class:`InProcess` (``--jobs 1``) runs the tasks in order on one worker and releases each
-scene after its last size. :class:`ProcessPool` (``--jobs N``) spawns N processes
-(multiprocessing *spawn*, never fork: a forked GL driver is undefined), each with its own
-context; a dispatcher hands out one (scene, size) task at a time, keeping a process on the
-scene it is on while that scene has sizes left (so its renderer and caches are reused) and
-moving a free process to the next scene nobody is on — or, at the end, to any scene with
-sizes left. Each process is sent a scene's resolved form once (no mesh is loaded twice),
-told to release it when it moves on, and has ``LP_NUM_THREADS`` set so that N processes'
-llvmpipe threads do not oversubscribe the cores. A process that dies fails the frame it was
-rendering (named in the record); the frames queued behind it are rendered by a replacement.
-:class:`DaskExecutor` (``--executor dask --scheduler ADDRESS``) submits the tasks to a Dask
-``distributed`` cluster; each Dask worker process keeps one GL context on one thread for its
-lifetime (:func:`dask_frame`).
+scene after its last size. :class:`ProcessPool` (``--jobs N``) renders in N processes, this
+one and N − 1 spawned (multiprocessing *spawn*, never fork: a forked GL driver is
+undefined), each with its own context; a dispatcher hands out one (scene, size) task at a
+time, keeping a process on the scene it is on while that scene has sizes left (so its
+renderer and caches are reused) and moving a free process to the next scene nobody is on —
+or, at the end, to any scene with sizes left. Each process is sent a scene's resolved form
+once (no mesh is loaded twice), told to release it when it moves on, and has
+``LP_NUM_THREADS`` set so that N processes' llvmpipe threads do not oversubscribe the cores.
+A process that dies fails the frame it was rendering (named in the record); the frames
+queued behind it are rendered by a replacement. :class:`DaskExecutor` (``--executor dask
+--scheduler ADDRESS``) submits the tasks to a Dask ``distributed`` cluster; each Dask worker
+process keeps one GL context on one thread for its lifetime (:func:`dask_frame`).
 """
 
 from __future__ import annotations

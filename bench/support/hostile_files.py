@@ -446,10 +446,6 @@ def mesh_cases() -> list[Case]:
     return c.cases
 
 
-def same_fs(a: Path, b: Path) -> bool:
-    return a.stat().st_dev == b.stat().st_dev
-
-
 # ---- shaders -------------------------------------------------------------------------------
 VERT = (SUBMISSION / "lit.vert").read_text()
 FRAG = (SUBMISSION / "phong.frag").read_text()
