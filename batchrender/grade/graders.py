@@ -914,7 +914,7 @@ def needs_gl(item: MatchItem | LeakItem | SceneShadersItem | DeformItem) -> bool
     return not isinstance(item, SceneShadersItem)
 
 
-def thumbnail(results: Sequence[ItemResult]) -> np.ndarray | None:
+def thumbnail(results: Sequence[ItemResult]) -> probes.Image | None:
     """The first frame of the deformation check, small: the index page's picture."""
     for r in results:
         for label, img in r.images.items():
