@@ -92,7 +92,8 @@ def uv_sphere(bands: int = 16, segments: int = 32) -> NDArray[np.float32]:
         if i < bands - 1:  # (c, d, b); c = d at the north pole
             tris.append(np.stack([c, d, b], axis=1))
     p = np.concatenate(tris).reshape(-1, 3)
-    return np.concatenate([p, p], axis=1).astype(np.float32)  # normal = position
+    out: NDArray[np.float32] = np.concatenate([p, p], axis=1).astype(np.float32)
+    return out  # normal = position
 
 
 def plane() -> NDArray[np.float32]:
@@ -272,8 +273,9 @@ def load_trimesh(path: Path, data: bytes | None = None,
                         f"(the file has {len(verts)} vertices)")
     with np.errstate(over="ignore", invalid="ignore"):  # huge coordinates: refused later
         nrm = smooth_normals(verts, faces)
-    return np.concatenate([verts[faces].reshape(-1, 3), nrm[faces].reshape(-1, 3)],
-                          axis=1).astype(np.float32)
+    out: NDArray[np.float32] = np.concatenate(
+        [verts[faces].reshape(-1, 3), nrm[faces].reshape(-1, 3)], axis=1).astype(np.float32)
+    return out
 
 
 #: an OBJ face line: ``f`` and its vertex references (``v``, ``v/vt``, ``v//vn``, ``v/vt/vn``)

@@ -227,7 +227,8 @@ class _Dispatch:
         if scene is None:
             others = {q.current for q in self.slots() if q is not s and q.alive}
             scene = next((c for c in pending if c not in others), None)
-            scene = scene if scene is not None else next(iter(pending), None)
+        if scene is None:
+            scene = next(iter(pending), None)
         if scene is None:
             return None
         if s.current is not None and s.current != scene and s.current in s.holds:
