@@ -1,9 +1,12 @@
-"""The CI workflow `.github/workflows/render-matrix.yml`: its structure, checked as data.
+"""The CI workflows `.github/workflows/render-matrix.yml` and `ranges.yml`: their structure,
+checked as data.
 
 Nothing here runs GitHub Actions; it checks what a typo would break: the YAML parses, the
 matrix sizes are valid and cover every shipped scene's sizes, each render job renders at
 its matrix size and uploads out/, and the gather job depends on the render jobs, downloads
-every artifact into one out/ and runs `batchrender check` with JUnit output.
+every artifact into one out/ and runs `batchrender check` with JUnit output; the ranges
+workflow installs the lowest and the newest versions pyproject allows and runs `make test`
+on them.
 """
 
 from __future__ import annotations
@@ -20,13 +23,30 @@ from batchrender.sizes import parse_size
 yaml = pytest.importorskip("yaml", reason="pyyaml is in the test extra: pip install -e '.[test]'")
 
 WORKFLOW = ROOT / ".github" / "workflows" / "render-matrix.yml"
+RANGES = ROOT / ".github" / "workflows" / "ranges.yml"
+
+
+def load(path: Any) -> dict[Any, Any]:
+    doc = yaml.safe_load(path.read_text())
+    assert isinstance(doc, dict)
+    return doc
 
 
 @pytest.fixture(scope="module")
 def wf() -> dict[Any, Any]:
-    doc = yaml.safe_load(WORKFLOW.read_text())
-    assert isinstance(doc, dict)
-    return doc
+    return load(WORKFLOW)
+
+
+def well_formed(wf: dict[Any, Any]) -> None:
+    # YAML 1.1 reads the key `on` as the boolean True
+    triggers = wf.get("on", wf.get(True))
+    assert triggers and {"push", "pull_request"} <= set(triggers)
+    for job in wf["jobs"].values():
+        assert job["runs-on"].startswith("ubuntu")
+        for s in steps(job):
+            assert ("uses" in s) != ("run" in s), s  # each step does exactly one thing
+            if "uses" in s:
+                assert re.fullmatch(r"[\w.-]+/[\w.-]+@v\d+", s["uses"]), s["uses"]
 
 
 def steps(job: dict[str, Any]) -> list[dict[str, Any]]:
@@ -44,16 +64,8 @@ def uses(job: dict[str, Any], action: str) -> list[dict[str, Any]]:
 
 
 def test_it_parses_and_triggers(wf: dict[Any, Any]) -> None:
-    # YAML 1.1 reads the key `on` as the boolean True
-    triggers = wf.get("on", wf.get(True))
-    assert triggers and {"push", "pull_request"} <= set(triggers)
+    well_formed(wf)
     assert set(wf["jobs"]) == {"render", "sequence", "gather"}
-    for job in wf["jobs"].values():
-        assert job["runs-on"].startswith("ubuntu")
-        for s in steps(job):
-            assert ("uses" in s) != ("run" in s), s  # each step does exactly one thing
-            if "uses" in s:
-                assert re.fullmatch(r"[\w.-]+/[\w.-]+@v\d+", s["uses"]), s["uses"]
 
 
 def test_matrix_sizes_are_valid_and_cover_the_shipped_scenes(wf: dict[Any, Any]) -> None:
@@ -120,3 +132,30 @@ def test_the_readme_explains_it() -> None:
     assert "## The resolution matrix" in readme
     assert ".github/workflows/render-matrix.yml" in readme
     assert "batchrender check out" in readme and "--shard" in readme
+
+
+def test_the_ranges_job_runs_make_test_at_both_ends() -> None:
+    wf = load(RANGES)
+    well_formed(wf)
+    assert "schedule" in wf.get("on", wf.get(True))  # a new release shows within a week
+    (job,) = wf["jobs"].values()
+    strategy = job["strategy"]
+    assert strategy["fail-fast"] is False
+    assert strategy["matrix"]["resolution"] == ["lowest-direct", "highest"]
+    cmds = [" ".join(s["run"].split()) for s in steps(job) if "run" in s]
+    assert "apt-get install -y libegl1 libgl1-mesa-dri" in "\n".join(cmds)
+    # uv itself from its pinned, hashed requirements; then the ranges, not the lock
+    uv = next(c for c in cmds if "lock-tool.lock" in c)
+    assert "--require-hashes" in uv
+    install = next(c for c in cmds if "--resolution" in c)
+    assert "--resolution ${{ matrix.resolution }}" in install and "-e '.[test]'" in install
+    assert "test.lock" not in install
+    assert cmds[-1] == "make test INSTALL="
+    assert steps(job)[-1]["env"]["CI"] == "true"  # a missing GL context fails, not skips
+    # `INSTALL=` leaves out only the lock install: lint and test run the same commands
+    make = (ROOT / "Makefile").read_text()
+    assert "INSTALL ?= $(STAMP)" in make
+    assert re.search(r"^lint: \$\(INSTALL\)$", make, re.M)
+    assert re.search(r"^test: lint$", make, re.M)
+    # .ci/run stays the locked `make test`
+    assert (ROOT / ".ci" / "run").read_text().rstrip().endswith("exec make test")
