@@ -277,11 +277,17 @@ def test_the_course_bushes_h(shared_models: Path) -> None:
     if not path.is_file():
         pytest.skip(f"no bushes.h in {shared_models}")
     mesh = load_file(path, FileMesh(file="bushes.h"))
-    draw = re.search(r"glDrawArrays\s*\(\s*GL_TRIANGLES\s*,\s*0\s*,\s*([0-9]+)", path.read_text())
+    text = path.read_text()
+    draw = re.search(r"glDrawArrays\s*\(\s*GL_TRIANGLES\s*,\s*0\s*,\s*([0-9]+)", text)
     assert draw is not None
-    assert len(mesh.vertices) == int(draw.group(1))
-    assert any("drew the first" in n for n in mesh.notes)
-    assert np.all(np.isfinite(mesh.vertices))
+    n = int(draw.group(1))
+    # the array read here on its own: every float literal between the braces, 6 a vertex
+    body = text[text.index("{", text.index("bushes[]")):text.index("};")]
+    rows = np.array([float(x) for x in re.findall(r"[-+]?\d*\.\d+", body)]).reshape(-1, 6)
+    assert (n, len(rows)) == (8730, 9035)  # the course's file: it draws 8730 of its 9035
+    assert mesh.vertices.shape == (n, 6)
+    np.testing.assert_array_equal(mesh.vertices, rows[:n].astype(np.float32))
+    assert f"drew the first {n} of its {len(rows)} vertices" in " ".join(mesh.notes)
 
 
 def test_a_path_component_too_long_for_the_filesystem_is_refused_with_its_path(
