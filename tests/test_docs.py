@@ -183,7 +183,7 @@ def _has(obj: Any, name: str) -> bool:
         return True
     if inspect.isclass(obj):  # a field without a default, an attribute set in __init__
         fields = {*getattr(obj, "__annotations__", {}), *getattr(obj, "model_fields", {})}
-        return name in fields or f"self.{name} " in inspect.getsource(obj)
+        return name in fields or re.search(rf"self\.{name}\b", inspect.getsource(obj)) is not None
     return False
 
 
