@@ -21,7 +21,7 @@ import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +32,13 @@ from .scene import BuiltinMesh, FileMesh
 MAX_TRIANGLES = 4_000_000
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 MAX_MESH_BYTES = 256 * 1024 * 1024
+#: a scene's distinct meshes together, as uploaded (72 bytes a triangle): with the driver's
+#: copy of each, half of the 2 GiB a run may use (the frame has its own, sizes.MAX_FRAME_BYTES)
+MAX_SCENE_VERTEX_BYTES = 512 * 1024 * 1024
+#: triangles a scene draws over its sizes (objects × their meshes' triangles × sizes): what
+#: bounds its drawing time before anything is drawn (docs/scene-format.md#limits)
+MAX_DRAWN_TRIANGLES = 1 << 25
+VERTEX_BYTES = 24  #: position and normal, float32
 
 
 class MeshError(ValueError):
@@ -117,6 +124,13 @@ def cube() -> NDArray[np.float32]:
             for tri in ((c[0], c[1], c[2]), (c[0], c[2], c[3])):
                 out.extend(np.concatenate([p, n]) for p in tri)
     return np.array(out, dtype=np.float32)
+
+
+def builtin_triangles(spec: BuiltinMesh) -> int:
+    """How many triangles :func:`builtin` makes of ``spec``, known without making them."""
+    if spec.builtin == "sphere" and not spec.exact:
+        return 2 * spec.segments * (spec.bands - 1)
+    return 2 if spec.builtin == "plane" else 12
 
 
 def builtin(spec: BuiltinMesh) -> MeshData:
@@ -233,9 +247,64 @@ def _header_stride(values: NDArray[np.float64], draw_count: int | None, name: st
 
 
 # ---- trimesh formats --------------------------------------------------------------------------
+#: the formats trimesh reads for us (``.gltf`` only as a file of its own: its buffers are
+#: files beside it, read through :class:`_FolderFiles`)
+TRIMESH_FORMATS = ("obj", "stl", "ply", "off", "glb", "gltf")
+
+
+def _folder_files(base: Path, budget: list[int]) -> Any:
+    """A trimesh resolver for a glTF's buffers: each inside ``base`` (no ``..``, no link
+    out), a regular file (no FIFO, no device), and all of them together with the glTF
+    itself at most ``budget[0]`` bytes, counted while read. No other file is given."""
+    import urllib.parse
+
+    from trimesh.resolvers import Resolver
+
+    from .sandbox import UnsafePath, resolve_inside
+
+    class _FolderFiles(Resolver):
+        def __init__(self) -> None:
+            pass
+
+        def get(self, key: str) -> bytes:
+            name = urllib.parse.unquote(key)
+            try:
+                full = resolve_inside(base, name)
+                data = read_limited(full, budget[0])
+            except (UnsafePath, ValueError, OSError) as e:
+                raise MeshError(f"buffer {key[:100]!r}: {e}") from None
+            budget[0] -= len(data)
+            return data
+
+        def write(self, name: str, data: object) -> None:
+            raise MeshError("nothing is written")
+
+        def namespaced(self, namespace: str) -> Resolver:
+            raise MeshError("a glTF's buffers are files in its own folder")
+
+        def keys(self) -> list[str]:
+            return []
+
+    return _FolderFiles()
+
+
+def _quiet_trimesh() -> None:
+    """trimesh logs what it skips (a PLY's texture file, an image it cannot open) with a
+    traceback; Python prints such a record on stderr when no handler takes it. A bad
+    input is one line, said by us: trimesh's records go nowhere."""
+    import logging
+
+    log = logging.getLogger("trimesh")
+    if not log.handlers:
+        log.addHandler(logging.NullHandler())
+    log.propagate = False
+
+
 def load_trimesh(path: Path, data: bytes | None = None,
                  file_type: str | None = None) -> NDArray[np.float32]:
     """OBJ, STL, PLY, OFF, GLB/glTF through trimesh, expanded to non-indexed triangles.
+    trimesh reads bytes read here (within the limit), never a path of its own; only a
+    glTF file (not one in an archive) has its buffers looked up, in its own folder.
 
     Normals are computed here, area-weighted over the vertices a file shares (smooth where
     the file shares vertices, flat where it does not), rather than taken from trimesh,
@@ -243,15 +312,24 @@ def load_trimesh(path: Path, data: bytes | None = None,
     """
     import trimesh  # heavy import: only when a file mesh needs it
 
-    if data is None and path.suffix.lower() == ".obj":  # bytes: scanned, and no mtllib read
-        data, file_type = read_limited(path, MAX_MESH_BYTES), "obj"
-    if data is not None and file_type == "obj":
+    _quiet_trimesh()
+    own_file = data is None  # not a member of an archive nor decompressed: has a folder
+    if data is None:
+        data, file_type = read_limited(path, MAX_MESH_BYTES), path.suffix.lower().lstrip(".")
+    if file_type not in TRIMESH_FORMATS or (file_type == "gltf" and not own_file):
+        raise MeshError(f"a .{file_type} mesh is not read: expected one of "
+                        + ", ".join(f".{t}" for t in TRIMESH_FORMATS)
+                        + " (compressed once, or in an archive)")
+    if file_type == "obj":
         _check_obj_indices(data)
-    try:
-        if data is None:
-            m = trimesh.load(str(path), force="mesh", process=False)
-        else:  # decompressed or read here, within the limit
-            m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False)
+    resolver = None
+    if own_file and file_type in ("gltf", "glb"):  # buffers through the folder's checks
+        resolver = _folder_files(path.parent, [MAX_MESH_BYTES - len(data)])
+    try:  # skip_materials: no image is read (nor decoded)
+        m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False,
+                         resolver=resolver, skip_materials=True)
+    except MeshError:
+        raise
     except Exception as e:  # trimesh raises many kinds; all mean "unusable file"
         why = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
         raise MeshError(f"trimesh cannot read it: {why[:300] or type(e).__name__}") from None
@@ -416,9 +494,12 @@ def archive_mesh(path: Path, limit: int) -> tuple[str, bytes]:
                 if m.isfile() and _is_mesh_member(m.name):  # regular files: no links
                     members[m.name] = m
             name = _one_mesh(list(members))
-            member = tf.extractfile(members[name])
+            info = members[name]
+            if info.size > limit:  # a sparse member's size is the one it expands to
+                raise MeshError(f"{name} inside is {info.size} bytes; at most {limit}")
+            member = tf.extractfile(info)
             assert member is not None  # a regular member always has data
-            return name, member.read()
+            return name, _read_counted(member, limit, f"{name} inside holds")
     except tarfile.TarError as e:
         raise MeshError(f"not a readable tar archive: {e}") from None
 
@@ -455,11 +536,12 @@ def _load_file(path: Path, spec: FileMesh) -> MeshData:
         inner = Path(path.stem).suffix.lower().lstrip(".")
         if not inner:
             raise MeshError(f"name the format inside, e.g. mesh.obj{path.suffix}")
+        if inner == "gltf" or inner not in TRIMESH_FORMATS:  # m.zip.gz, m.bz2.xz: refused
+            raise MeshError("a compressed mesh must hold one of "
+                            + ", ".join(f".{t}" for t in TRIMESH_FORMATS if t != "gltf")
+                            + f", not .{inner} (nothing is decompressed twice)")
         v, notes = load_trimesh(path, data, inner), []
     else:
-        size = path.stat().st_size
-        if size > MAX_MESH_BYTES:
-            raise MeshError(f"file is {size} bytes; at most {MAX_MESH_BYTES}")
         v, notes = load_trimesh(path), []
     if len(v) == 0 or len(v) % 3:
         raise MeshError(f"{len(v)} vertices is not whole triangles")

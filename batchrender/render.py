@@ -29,7 +29,7 @@ from .gl.programs import Program
 from .gl.resources import Gpu, f32, i32
 from .glsl import ProgramSpec
 from .resolve import SPECULAR, DrawItem, ResolvedScene
-from .sizes import side_too_big, size_text, supersampled_too_big
+from .sizes import frame_bytes_too_big, side_too_big, size_text, supersampled_too_big
 
 
 @dataclass
@@ -303,7 +303,8 @@ class SceneRenderer:
         supersampling, more than ``MAX_PIXELS`` pixels."""
         k = self.supersample
         why = (side_too_big(width, height, k, self.gpu.info.max_size)
-               or supersampled_too_big(width, height, k))
+               or supersampled_too_big(width, height, k)
+               or frame_bytes_too_big(width, height, k, self.samples))
         if why:  # named by the scene's size it is, else the size came from --size
             sizes = self.scene.scene.render.sizes
             size = size_text(width, height)

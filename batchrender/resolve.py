@@ -21,7 +21,15 @@ import numpy as np
 from . import transforms as tf
 from .errors import Issue, SceneError
 from .glsl import EXACT_SPHERE, ProgramSpec, shader_dir
-from .meshes import MeshData, MeshError, MeshLibrary
+from .meshes import (
+    MAX_DRAWN_TRIANGLES,
+    MAX_SCENE_VERTEX_BYTES,
+    VERTEX_BYTES,
+    MeshData,
+    MeshError,
+    MeshLibrary,
+    builtin_triangles,
+)
 from .sandbox import UnsafePath, resolve_inside
 from .scene import (
     MAX_LIGHTS,
@@ -232,12 +240,22 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
     issues: list[Issue] = []
     notes: list[str] = []
     loaded: dict[str, MeshData] = {}
+    held: dict[str, int] = {}  # distinct meshes' triangles, by key
     for key, spec in scene.meshes.items():
         try:
-            if isinstance(spec, BuiltinMesh):
+            if isinstance(spec, BuiltinMesh):  # its size is known before it is made
+                over = _too_many_vertices(sum(held.values()) + builtin_triangles(spec))
+                if over:
+                    issues.append(Issue(f"meshes.{key}", over))
+                    break
                 loaded[key] = meshes.get(spec)
             else:
                 loaded[key] = meshes.get(spec, resolve_inside(base, spec.file))
+            held[loaded[key].key] = loaded[key].triangles
+            over = _too_many_vertices(sum(held.values()))
+            if over:
+                issues.append(Issue(f"meshes.{key}", over))
+                break
             notes += [f"meshes.{key}: {n}" for n in loaded[key].notes]
         except UnsafePath as e:
             issues.append(Issue(f"meshes.{key}.file", f"{spec.file!r}: {e}"))  # type: ignore[union-attr]
@@ -261,11 +279,19 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
 
     items: list[DrawItem] = []
     names: list[str] = []
+    drawn = 0
     for path, node, world in _walk(scene, issues):
         index = len(names)
         names.append(node.name or path)
         if node.mesh is None or node.mesh not in loaded:
             continue
+        drawn += loaded[node.mesh].triangles * len(scene.render.sizes)
+        if drawn > MAX_DRAWN_TRIANGLES:
+            issues.append(Issue(path, f"the scene draws more than {MAX_DRAWN_TRIANGLES} "
+                                f"triangles over render.sizes ({drawn} with {len(items) + 1} "
+                                f"objects at {len(scene.render.sizes)} sizes); at most "
+                                f"{MAX_DRAWN_TRIANGLES}"))
+            break
         assert node.material is not None
         mat = scene.materials[node.material]
         program = programs[node.material]
@@ -294,6 +320,16 @@ def resolve(scene: Scene, file: Path, meshes: MeshLibrary,
     )
     return ResolvedScene(name or file.stem, str(file), base, scene, tuple(items), tuple(names),
                          view, effects, tuple(notes))
+
+
+def _too_many_vertices(triangles: int) -> str | None:
+    """Why a scene whose distinct meshes hold ``triangles`` passes the limit, or None."""
+    need = triangles * 3 * VERTEX_BYTES
+    if need <= MAX_SCENE_VERTEX_BYTES:
+        return None
+    return (f"the scene's meshes together hold more than {MAX_SCENE_VERTEX_BYTES} bytes of "
+            f"vertices ({triangles} triangles, {3 * VERTEX_BYTES} bytes each); at most "
+            f"{MAX_SCENE_VERTEX_BYTES}")
 
 
 def _walk(scene: Scene, issues: list[Issue]) -> Iterator[tuple[str, Node, tf.Mat4]]:

@@ -30,7 +30,7 @@ from pydantic_core import PydanticCustomError
 
 from .errors import Issue, SceneError, json_path
 from .sandbox import UnsafePath, check_relative, read_limited
-from .sizes import SIZE_PATTERN, parse_size, supersampled_too_big
+from .sizes import SIZE_PATTERN, frame_bytes_too_big, parse_size, supersampled_too_big
 from .validation import (
     MISSING,
     JSONTooDeep,
@@ -587,7 +587,11 @@ def _frame_limits(render: Render) -> Iterator[Issue]:
     a side beyond the context's own limit is refused when rendering)."""
     k = render.supersample
     for i, (w, h) in enumerate(render.size_tuples):
-        why = supersampled_too_big(w, h, k)
+        # the samples the context allows are known when rendering: here at least 2
+        samples = 2 if render.msaa > 1 else 0
+        why = supersampled_too_big(w, h, k) or frame_bytes_too_big(
+            w, h, k, samples, f"render.msaa {render.msaa} (at least 2 samples)"
+            if samples else "")
         if why:
             yield Issue(f"render.sizes[{i}]", why)
 

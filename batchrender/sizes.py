@@ -10,6 +10,10 @@ import re
 
 MAX_SIZE = 16384  #: pixels per side (the context may allow less; checked before rendering)
 MAX_PIXELS = 64 * 1024 * 1024  #: per frame, after supersampling
+#: the buffers of one frame together (see :func:`frame_bytes`): 3/8 of the 2 GiB a run may
+#: use, leaving the rest to the scene's meshes (twice: ours and the driver's copy) and the
+#: process (docs/scene-format.md#frame-limits). 8192² without MSAA needs 704 MiB
+MAX_FRAME_BYTES = 768 * 1024 * 1024
 
 SIZE_PATTERN = r"^([1-9][0-9]{0,4})x([1-9][0-9]{0,4})$"
 _SIZE = re.compile(SIZE_PATTERN)
@@ -46,6 +50,27 @@ def supersampled_too_big(width: int, height: int, k: int) -> str | None:
         return None
     return (f"{_times(width, height, k)}, {width * k * height * k} pixels; at most "
             f"{MAX_PIXELS} pixels a frame")
+
+
+def frame_bytes(width: int, height: int, k: int, samples: int) -> int:
+    """What one frame's buffers take, per supersampled pixel: colour (RGBA8) and depth (32
+    bits) per sample, the resolved colour and depth when multisampled, and the 8-bit
+    readback."""
+    per = max(samples, 1) * 8 + (8 if samples > 1 else 0) + 4
+    return width * k * height * k * per
+
+
+def frame_bytes_too_big(width: int, height: int, k: int, samples: int,
+                        msaa: str = "") -> str | None:
+    """Why the buffers of ``width``x``height`` supersampled ``k`` times with ``samples``
+    MSAA samples pass :data:`MAX_FRAME_BYTES` (``msaa``: how the samples are named), or
+    None when they do not."""
+    need = frame_bytes(width, height, k, samples)
+    if need <= MAX_FRAME_BYTES:
+        return None
+    shown = msaa or (f"{samples} MSAA samples" if samples > 1 else "no MSAA")
+    return (f"{_times(width, height, k)} with {shown}: {need} bytes of frame buffers; at most "
+            f"{MAX_FRAME_BYTES} bytes a frame")
 
 
 def side_too_big(width: int, height: int, k: int, limit: int) -> str | None:
