@@ -24,6 +24,10 @@ SCENE_RECORD = "scene.json"
 #: the most a record file may hold: far above any real one (a few hundred bytes a body),
 #: so that only a hostile or corrupt file is refused, by its size and unread
 MAX_RECORD_BYTES = 64 << 20
+#: the most frame records (sizes) of one scene that are checked: a scene has at most 32
+#: sizes (and --size adds some), and the check compares every pair of them, so a scene of
+#: more is refused unread: the check's work stays linear in the records, 256 pairs each
+MAX_CHECKED_SIZES = 256
 
 
 def frame_png(scene: str, size: str) -> str:
@@ -93,9 +97,17 @@ def gather(out_dir: Path) -> list[SceneRecord]:
         else:
             rec.status = "ok"
         rec.check = None
+        if len(frame_files) > MAX_CHECKED_SIZES:  # none read: the scene fails in one line
+            rec.status = "failed"
+            rec.error = (f"{d}: unreadable scene record: {len(frame_files)} frame records; "
+                         f"at most {MAX_CHECKED_SIZES} sizes a scene are checked")
+            frame_files = []
         for f in frame_files:
             try:
                 fr = FrameRecord.from_dict(read_record(f, out_dir))
+                if fr.size != f.stem:  # the file's name is the size: a record says the same
+                    raise ValueError(f"'size': {fr.size!r} in a record named {f.name}: "
+                                     f"expected {f.stem!r}")
             except (ValueError, TypeError, KeyError, AttributeError, RecursionError) as e:
                 fr = FrameRecord(d.name, f.stem, status="failed",
                                  error=f"{f}: unreadable frame record: {e}")

@@ -243,7 +243,17 @@ class SceneCheck:
         return "passed" if self.measured else "vacuous"
 
     def failed_at(self, size: str) -> list[Failure]:
-        return [f for f in self.failures if size in (f.size_a, f.size_b)]
+        """The failures involving ``size``, in their order (indexed once per list of
+        failures: a page or table asks per size, and a scene may have hundreds)."""
+        index = self.__dict__.get("_by_size")
+        if index is None or index[0] != len(self.failures):
+            by: dict[str, list[Failure]] = {}
+            for f in self.failures:
+                by.setdefault(f.size_a, []).append(f)
+                if f.size_b != f.size_a:
+                    by.setdefault(f.size_b, []).append(f)
+            index = self.__dict__["_by_size"] = (len(self.failures), by)
+        return list(index[1].get(size, []))
 
     def as_dict(self) -> dict[str, Any]:
         return {"status": self.status, "digest": self.digest, "sizes": self.sizes,

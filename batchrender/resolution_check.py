@@ -14,6 +14,8 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from .frame_check import BodyMeasure
 from .records import EXTENT, INTERRUPTED, POSITION, Failure, SceneCheck, SceneRecord
 from .sizes import frame_height, size_key
@@ -77,23 +79,32 @@ def _agree(scene: str, name: str, frames: Sequence[tuple[str, BodyMeasure]],
     is the same at every size, so an edge moves by at most the largest allowance among the
     extent's vertices: two frames differ by at most the sum."""
     worst: dict[str, dict[str, Any]] = {}
+    n = len(frames)
+    # each frame's allowance in units of H, once (the pairs below are n²/2: one row of
+    # them at a time in numpy, the same float64 operations in the same order of pairs)
+    slack = np.array([b.extent_slack_px / frame_height(z) for z, b in frames])
+    extents = np.array([b.extent for _, b in frames], dtype=np.float64).reshape(n, 4)
     for e, edge in enumerate(EDGES):
         best = -1.0
-        for i, (za, a) in enumerate(frames):
-            for zb, b in frames[i + 1:]:
-                assert a.extent is not None and b.extent is not None
-                tol = (a.extent_slack_px / frame_height(za)
-                       + b.extent_slack_px / frame_height(zb))
-                va, vb = a.extent[e], b.extent[e]
-                d = abs(va - vb)
-                ok = d <= tol
-                if not ok:
-                    failures.append(Failure(scene, name, za, zb, EXTENT, va, vb, tol, edge))
-                ratio = d / tol if tol > 0 else (math.inf if d > 0 else 0.0)
-                if ratio > best:
-                    best = ratio
-                    worst[edge] = {"sizes": [za, zb], "values": [va, vb], "difference": d,
-                                   "tolerance": tol, "ok": ok}
+        v = extents[:, e]
+        for i in range(n - 1):
+            tol = slack[i] + slack[i + 1:]
+            d = np.abs(v[i] - v[i + 1:])
+            bad = ~(d <= tol)
+            for jj in np.flatnonzero(bad):
+                j = i + 1 + int(jj)
+                failures.append(Failure(scene, name, frames[i][0], frames[j][0], EXTENT,
+                                        float(v[i]), float(v[j]),
+                                        float(slack[i] + slack[j]), edge))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(tol > 0, d / tol, np.where(d > 0, math.inf, 0.0))
+            k = int(np.argmax(ratio))  # the first of the row's largest, as pairs go
+            if ratio[k] > best:
+                best = float(ratio[k])
+                worst[edge] = {"sizes": [frames[i][0], frames[i + 1 + k][0]],
+                               "values": [float(v[i]), float(v[i + 1 + k])],
+                               "difference": float(d[k]), "tolerance": float(tol[k]),
+                               "ok": bool(d[k] <= tol[k])}
     return worst
 
 

@@ -358,3 +358,40 @@ def test_the_largest_frames_without_msaa_pass(tmp_path: Path) -> None:
                    {"sizes": ["4096x4096"], "msaa": 4}):
         d = minimal_scene(render=render)
         parse_scene(json.dumps(d), str(tmp_path / "x.json"))
+
+
+# ---- the rubric reader ------------------------------------------------------------------
+@pytest.mark.parametrize(("kind", "expected"), [
+    ("fifo", "not a regular file"),
+    ("/dev/zero", "not a regular file"),
+    ("too big", "file is 2097152 bytes; at most 1048576"),
+    ("toml 10^4 deep", "invalid TOML: nested too deep"),
+    ("toml tables 10^4 deep", "invalid TOML: nested too deep"),
+    ("json 10^4 deep", "nested more than 100 deep; at most 100"),
+])
+def test_a_hostile_rubric_is_one_line(tmp_path: Path, kind: str, expected: str) -> None:
+    from batchrender.grade.rubric import RubricError, load_rubric
+
+    path = tmp_path / ("r.toml" if kind.startswith("toml") else "r.json")
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "/dev/zero":
+        path = Path("/dev/zero")
+    elif kind == "too big":
+        with path.open("wb") as f:
+            f.truncate(2 * MiB)
+    elif kind == "toml 10^4 deep":
+        path.write_text("a = " + "[" * 10_000 + "]" * 10_000 + "\n")
+    elif kind == "toml tables 10^4 deep":
+        path.write_text("a = " + "{b = " * 10_000 + "1" + "}" * 10_000 + "\n")
+    else:
+        path.write_text("[" * 10_000 + "]" * 10_000)
+    e = within(30, lambda: load_rubric(path))
+    assert isinstance(e, RubricError), e
+    assert str(e).startswith(f"{path}: ") and expected in str(e) and "\n" not in str(e), e
+
+
+def test_the_shipped_rubric_still_loads() -> None:
+    from batchrender.grade.rubric import default_rubric_path, load_rubric
+
+    assert load_rubric(default_rubric_path()).max_points > 0

@@ -22,6 +22,7 @@ from pydantic import Discriminator, Field, Tag, ValidationError
 
 from ..errors import Issue, SceneError, json_path
 from ..glsl import DEFAULT_ALIASES
+from ..sandbox import read_limited
 from ..scene import BuiltinMesh, CustomShader, Name, RelPath, Scene, SizeText, validate_scene
 from ..sizes import parse_size
 from ..validation import MISSING, Model, explained, strict_json, unknown_key
@@ -303,24 +304,37 @@ def validate_rubric(data: Any, file: str = "<rubric>") -> Rubric:
     return rubric
 
 
+#: the most a rubric file may hold (the shipped ones: a few KiB), read no further
+MAX_RUBRIC_BYTES = 1 << 20
+
+
 def load_rubric(path: Path) -> Rubric:
-    """Read a ``.json`` or ``.toml`` rubric; every failure is a :class:`RubricError`."""
+    """Read a ``.json`` or ``.toml`` rubric, as a scene is read: a regular file (no FIFO,
+    no device) of at most :data:`MAX_RUBRIC_BYTES`; JSON nested at most 100 deep, TOML as
+    deep as its parser goes; every failure is a :class:`RubricError`."""
     try:
-        raw = path.read_bytes()
+        raw = read_limited(path, MAX_RUBRIC_BYTES)
     except OSError as e:
         raise RubricError(str(path), f"cannot read: {e.strerror or e}") from None
+    except ValueError as e:  # not a regular file, too big
+        raise RubricError(str(path), str(e)) from None
     bad: list[Issue] = []
+    kind = path.suffix.lstrip(".").upper() or "JSON"
     try:
         if path.suffix.lower() == ".toml":
             data = tomllib.loads(raw.decode("utf-8"))
         else:
             data, bad = strict_json(raw)  # NaN, Infinity and 1e400 with their JSON paths
     except (ValueError, UnicodeDecodeError) as e:
-        raise RubricError(str(path), f"invalid {path.suffix.lstrip('.').upper() or 'JSON'}: {e}") \
-            from None
+        raise RubricError(str(path), f"invalid {kind}: {e}") from None
+    except RecursionError:  # tomllib recurses per level (JSON's depth is scanned first)
+        raise RubricError(str(path), f"invalid {kind}: nested too deep") from None
     if bad:
         raise RubricError(str(path), bad)
-    return validate_rubric(data, str(path))
+    try:
+        return validate_rubric(data, str(path))
+    except RecursionError:
+        raise RubricError(str(path), "nested too deep") from None
 
 
 @cache
