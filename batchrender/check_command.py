@@ -13,6 +13,7 @@ from .outdir import gather
 from .publish import publish
 from .records import BatchResult, SceneRecord, first_line
 from .resolution_check import check_scenes
+from .sandbox import file_target_problem, output_path
 from .terminal import summary_lines
 
 
@@ -20,8 +21,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = ("Gather the frames and measures under OUT (from any number of "
                           "runs or CI jobs), run the cross-size checks, rewrite OUT/report.json "
                           "and OUT/index.html.")
-    parser.add_argument("out", type=Path, metavar="OUT", help="the output folder to gather")
-    parser.add_argument("--junit", type=Path, metavar="FILE",
+    parser.add_argument("out", type=output_path, metavar="OUT",
+                        help="the output folder to gather")
+    parser.add_argument("--junit", type=output_path, metavar="FILE",
                         help="also write JUnit XML: one test case per scene × size × check")
     parser.add_argument("-q", "--quiet", action="store_true", help="only the table")
 
@@ -30,6 +32,10 @@ def run(args: argparse.Namespace) -> int:
     """Exit 0 when every frame rendered and every check passed, 1 otherwise, 2 when OUT
     holds no frames."""
     out: Path = args.out
+    why = file_target_problem(args.junit) if args.junit is not None else None
+    if why:
+        print(f"batchrender check: --junit {args.junit}: {why}", file=sys.stderr)
+        return EXIT_USAGE
     if not out.is_dir():
         print(f"batchrender check: no such folder: {out}", file=sys.stderr)
         return EXIT_USAGE

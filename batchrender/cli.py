@@ -23,6 +23,7 @@ from typing import Any
 
 from . import __version__
 from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, exit_for_signal
+from .sandbox import output_path
 
 #: Commands that live in their own modules: name → (module, one-line help). The module
 #: defines ``configure(parser)`` (arguments only: light imports) and ``run(args) -> int``;
@@ -48,7 +49,8 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
 
     r = sub.add_parser("render", help="render scenes (the default command)")
     r.add_argument("scenes", nargs="+", type=Path, metavar="SCENE", help="scene JSON files")
-    r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
+    r.add_argument("--out", type=output_path, default=Path("out"),
+                   help="output folder (default: out)")
     r.add_argument("--size", action="append", metavar="WxH", dest="sizes",
                    help="render at this size instead of the scene's sizes (repeatable)")
     r.add_argument("--png-level", type=int, default=None, choices=range(10), metavar="0-9",
@@ -64,7 +66,7 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     r.add_argument("--shard", metavar="K/N",
                    help="render only shard K of N of the (scene, size) pairs (stable per pair)")
-    r.add_argument("--junit", type=Path, metavar="FILE",
+    r.add_argument("--junit", type=output_path, metavar="FILE",
                    help="also write JUnit XML: one test case per scene × size × check")
     r.add_argument("--no-check", action="store_true",
                    help="skip the id pass, the measures and the resolution check")
@@ -81,6 +83,22 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command. Its own output can neither stop it nor end in a traceback: names of
+    any bytes and an ASCII terminal are shown escaped; stdout that cannot be written (a
+    full disk, ``/dev/full``) is one line on stderr at the end, and exit code 2."""
+    from .printable import guarded_stdout, printable_streams
+
+    printable_streams()
+    with guarded_stdout() as out:
+        code = _command(argv)
+    if out.error is not None:
+        print(f"batchrender: cannot write to stdout: {out.error.strerror or out.error}",
+              file=sys.stderr)
+        return max(code, EXIT_USAGE)
+    return code
+
+
+def _command(argv: Sequence[str] | None) -> int:
     args_in = list(sys.argv[1:] if argv is None else argv)
     if args_in and args_in[0] not in COMMANDS and not args_in[0].startswith("-"):
         args_in.insert(0, "render")  # `batchrender scenes/*.json` means render
@@ -123,6 +141,14 @@ def _validate(files: Sequence[Path]) -> int:
     return EXIT_FAILED if bad else EXIT_OK
 
 
+def _is_file(path: Path) -> bool:
+    """Whether ``path`` names a file; False for a name the system refuses (too long)."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False
+
+
 def _executor_error(args: argparse.Namespace) -> str | None:
     """What is wrong with ``--jobs`` / ``--executor`` / ``--scheduler``, if anything."""
     if args.jobs < 1:
@@ -151,6 +177,14 @@ def _out_error(out: Path) -> str | None:
     return None
 
 
+def _junit_error(junit: Path | None) -> str | None:
+    """What stops ``--junit`` being written (a device, a link, a folder), if anything."""
+    from .sandbox import file_target_problem
+
+    why = file_target_problem(junit) if junit is not None else None
+    return f"--junit {junit}: {why}" if why else None
+
+
 class Terminated(KeyboardInterrupt):
     """A signal (SIGTERM) turned into the same clean stop as SIGINT."""
 
@@ -169,7 +203,7 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     collector stays off while the long-lived objects of the imports (pydantic's
     validators, numpy, the GL bindings) are made, and they are frozen out of every later
     collection — including the one at exit (docs/performance.md, cold start)."""
-    problem = _executor_error(args) or _out_error(args.out)
+    problem = _executor_error(args) or _out_error(args.out) or _junit_error(args.junit)
     if problem:
         print(f"batchrender: {problem}", file=sys.stderr)
         return EXIT_USAGE
@@ -249,7 +283,7 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
     except ValueError as e:
         print(f"batchrender: --shard: {e}", file=sys.stderr)
         return EXIT_USAGE
-    missing = [str(f) for f in args.scenes if not f.is_file()]
+    missing = [str(f) for f in args.scenes if not _is_file(f)]
     if missing and len(missing) == len(args.scenes):
         folders = [f for f in args.scenes if f.is_dir()]
         hint = (f" ({folders[0]} is a folder: name its scenes, e.g. {folders[0] / '*.json'})"

@@ -17,6 +17,7 @@ from urllib.parse import quote
 
 from .frame_check import BodyMeasure
 from .output import atomic_write
+from .printable import encoded
 from .records import (
     INTERRUPTED,
     POSITION,
@@ -217,5 +218,5 @@ def render_index(scenes: Sequence[SceneRecord]) -> str:
 def write_index(out_dir: Path, scenes: Sequence[SceneRecord]) -> Path:
     """Write ``out_dir/index.html`` (atomically) and return its path."""
     path = out_dir / "index.html"
-    atomic_write(path, render_index(scenes).encode())
+    atomic_write(path, encoded(render_index(scenes)))
     return path

@@ -180,11 +180,15 @@ def read_source(path: Path) -> str:
 
 
 def _check_lines(lines: list[str], first: int, path: Path) -> None:
-    """Refuse what the driver must not see: a ``#line`` of the file's own (its errors could
-    not be mapped back to file:line), a line over :data:`MAX_LINE_CHARS`, a statement over
-    :data:`MAX_STATEMENT_CHARS` (``//`` comments not counted) — with the file and line."""
+    """Refuse what the driver must not see: a NUL byte, a ``#line`` of the file's own (its
+    errors could not be mapped back to file:line), a line over :data:`MAX_LINE_CHARS`, a
+    statement over :data:`MAX_STATEMENT_CHARS` (``//`` comments not counted) — with the
+    file and line."""
     run, start = 0, first
     for n, line in enumerate(lines, start=first):
+        if "\x00" in line:  # the driver reads a source up to its first NUL: "lacks main"
+            raise ShaderError(f"{path}:{n}: a NUL byte at column {line.index(chr(0)) + 1}: "
+                              "expected text (the GL driver would end the source there)")
         if len(line) > MAX_LINE_CHARS:
             raise ShaderError(f"{path}:{n}: a line of {len(line)} characters; at most "
                               f"{MAX_LINE_CHARS}")

@@ -28,6 +28,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .printable import shown
+
 #: zlib level. 2: smaller files than Pillow's level 1 in less time; level 1 is faster but
 #: larger (bench/encoders.py, docs/performance.md)
 DEFAULT_PNG_LEVEL = 2
@@ -236,11 +238,14 @@ def write_png(path: Path, rgb: NDArray[np.uint8], level: int = DEFAULT_PNG_LEVEL
 
 
 def finite_json(obj: Any) -> Any:
-    """Replace non-finite floats by None so no NaN or infinity reaches a report."""
+    """Replace non-finite floats by None so no NaN or infinity reaches a report, and show
+    each string as UTF-8 holds it (:func:`printable.shown`)."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
+    if isinstance(obj, str):  # a name of any bytes: escaped, so that UTF-8 holds it
+        return shown(obj)
     if isinstance(obj, dict):
-        return {k: finite_json(v) for k, v in obj.items()}
+        return {shown(k) if isinstance(k, str) else k: finite_json(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [finite_json(v) for v in obj]
     if isinstance(obj, np.floating | np.integer):

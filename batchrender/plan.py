@@ -40,18 +40,28 @@ class Plan:
 
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]+")
+#: the longest output folder name (a file system allows 255 bytes; a PNG's name is added
+#: to it in messages); a longer one keeps its start and a hash of the whole
+MAX_NAME = 100
+
+
+def _short(name: str) -> str:
+    if len(name) <= MAX_NAME:
+        return name
+    return f"{name[:MAX_NAME - 9]}-{zlib.crc32(name.encode()):08x}"
 
 
 def scene_names(files: Sequence[Path]) -> list[str]:
     """Output folder per scene file: its stem, made filesystem-safe; clashing stems get the
-    parent folder's name too (``a/x.json``, ``b/x.json`` → ``a-x``, ``b-x``), then a number."""
+    parent folder's name too (``a/x.json``, ``b/x.json`` → ``a-x``, ``b-x``), then a number;
+    at most :data:`MAX_NAME` characters."""
     stems = [_UNSAFE.sub("_", f.stem).strip("._") or "scene" for f in files]
     out = []
     for f, s in zip(files, stems, strict=True):
         if stems.count(s) > 1:
             parent = _UNSAFE.sub("_", f.resolve().parent.name).strip("._") or "root"
             s = f"{parent}-{s}"
-        out.append(s)
+        out.append(_short(s))
     seen: dict[str, int] = {}
     for i, s in enumerate(out):
         n = seen.get(s, 0)
@@ -66,7 +76,7 @@ def shard_of(file: str | Path, size: str, shards: int) -> int:
     (the file's normalised path as given, and the size), so a pair's shard never depends on
     which other pairs the batch holds. Every job of a split run must name the files alike."""
     key = f"{os.path.normpath(file)}\0{size}".replace(os.sep, "/")
-    return zlib.crc32(key.encode()) % shards + 1
+    return zlib.crc32(key.encode("utf-8", "surrogateescape")) % shards + 1
 
 
 def parse_shard(text: str) -> tuple[int, int]:

@@ -96,3 +96,31 @@ def read_limited(path: Path, limit: int) -> bytes:
         return b"".join(chunks)
     finally:
         os.close(fd)
+
+
+def output_path(text: str) -> Path:
+    """An output path given on the command line (``--out``, ``--junit``, ``check OUT``),
+    for argparse: not empty (``--out ''`` would mean the current folder)."""
+    if not text:
+        import argparse
+
+        raise argparse.ArgumentTypeError("expected a path, got ''")
+    return Path(text)
+
+
+def file_target_problem(path: Path) -> str | None:
+    """Why the file ``path`` a user named (``--junit``) is not ours to write, or None: it is
+    written (as a temp file renamed over it) only when new or a regular file — never over a
+    device (``/dev/full``, ``/dev/null``), a FIFO, a folder, or through a link (``/dev/stdout``)."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    except OSError as e:
+        return f"cannot be written: {e.strerror or e}"
+    if stat.S_ISLNK(st.st_mode):
+        return "is a link: expected a new file or a regular one (a link is not replaced)"
+    if not stat.S_ISREG(st.st_mode):
+        return ("is not a regular file (a device, FIFO or folder): expected a new file or a "
+                "regular one")
+    return None

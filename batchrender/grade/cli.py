@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..sandbox import output_path
+
 
 def _workers(text: str) -> int:
     """``--workers N``: a whole number ≥ 1."""
@@ -30,7 +32,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("submissions", type=Path, metavar="SUBMISSIONS_DIR")
     parser.add_argument("--rubric", type=Path, default=None,
                         help="rubric file, JSON or TOML (default: the shipped lecture6.json)")
-    parser.add_argument("--out", type=Path, default=Path("out/grades"),
+    parser.add_argument("--out", type=output_path, default=Path("out/grades"),
                         help="output folder (default: out/grades)")
     parser.add_argument("--workers", type=_workers, default=None, metavar="N",
                         help="worker processes at once (default: the number of cores + 1)")
@@ -54,6 +56,10 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     if not args.submissions.is_dir():
         print(f"batchrender grade: no such folder: {args.submissions}", file=sys.stderr)
+        return EXIT_USAGE
+    problem = _out_problem(args.out)
+    if problem:
+        print(f"batchrender grade: --out {args.out}: {problem}", file=sys.stderr)
         return EXIT_USAGE
     path = args.rubric or default_rubric_path()
     try:
@@ -87,3 +93,16 @@ def run(args: argparse.Namespace) -> int:
           + (f"{unseen}; " if unseen else "")
           + f"summary: {args.out / 'summary.csv'}, page: {args.out / 'index.html'}")
     return EXIT_FAILED if bad else EXIT_OK
+
+
+def _out_problem(out: Path) -> str | None:
+    """What stops the grades being written into ``out``, if anything (before grading)."""
+    from ..output import probe_writable
+
+    if out.exists() and not out.is_dir():
+        return "expected a folder, found a file"
+    try:
+        probe_writable(out)
+    except OSError as e:
+        return f"expected a folder it can write into: {e.strerror or e}"
+    return None

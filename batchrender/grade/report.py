@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..output import atomic_write, write_json, write_png
+from ..printable import encoded
 from .results import CODES, Image, SubmissionResult, rounded
 from .rubric import Rubric
 
@@ -95,7 +96,7 @@ def write_submission(out_dir: Path, res: SubmissionResult, rubric: Rubric,
         write_png(d / "thumb.png", res.thumbnail)
     data = submission_dict(res, rubric, rubric_name, files)
     write_json(d / "report.json", data)
-    atomic_write(d / "index.html", student_page(data).encode())
+    atomic_write(d / "index.html", encoded(student_page(data)))
     return d
 
 
@@ -111,8 +112,8 @@ def write_class(out_dir: Path, results: Sequence[SubmissionResult], rubric: Rubr
         w.writerow([r.student, f"{r.score:g}", f"{r.max_points:g}",
                     *(f"{by[k].score:g}" if k in by else "" for k in ids),
                     " ".join(dict.fromkeys(f.code for f in r.all_findings()))])
-    atomic_write(out_dir / "summary.csv", buf.getvalue().encode())
-    atomic_write(out_dir / "index.html", class_page(results, rubric, rubric_name).encode())
+    atomic_write(out_dir / "summary.csv", encoded(buf.getvalue()))
+    atomic_write(out_dir / "index.html", encoded(class_page(results, rubric, rubric_name)))
 
 
 _STYLE = """
