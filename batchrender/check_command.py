@@ -10,10 +10,11 @@ from pathlib import Path
 
 from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from .outdir import gather
+from .output import write_error
 from .publish import publish
 from .records import BatchResult, SceneRecord, first_line
 from .resolution_check import check_scenes
-from .sandbox import file_target_problem, output_path
+from .sandbox import output_path
 from .terminal import summary_lines
 
 
@@ -32,10 +33,6 @@ def run(args: argparse.Namespace) -> int:
     """Exit 0 when every frame rendered and every check passed, 1 otherwise, 2 when OUT
     holds no frames."""
     out: Path = args.out
-    why = file_target_problem(args.junit) if args.junit is not None else None
-    if why:
-        print(f"batchrender check: --junit {args.junit}: {why}", file=sys.stderr)
-        return EXIT_USAGE
     if not out.is_dir():
         print(f"batchrender check: no such folder: {out}", file=sys.stderr)
         return EXIT_USAGE
@@ -49,7 +46,11 @@ def run(args: argparse.Namespace) -> int:
     check_scenes(scenes)
     renderers = sorted({f.gl_renderer for s in scenes for f in s.frames if f.gl_renderer})
     result = BatchResult(scenes, {"gathered_from": str(out), "renderers": renderers}, out)
-    publish(result, args.junit)
+    try:
+        publish(result, args.junit)
+    except OSError as e:  # a report or --junit that cannot be written: one line
+        print(f"batchrender check: {write_error(e)}", file=sys.stderr)
+        return EXIT_USAGE
     s = result.summary()
     lines = summary_lines(scenes)
     if args.quiet:

@@ -177,14 +177,6 @@ def _out_error(out: Path) -> str | None:
     return None
 
 
-def _junit_error(junit: Path | None) -> str | None:
-    """What stops ``--junit`` being written (a device, a link, a folder), if anything."""
-    from .sandbox import file_target_problem
-
-    why = file_target_problem(junit) if junit is not None else None
-    return f"--junit {junit}: {why}" if why else None
-
-
 class Terminated(KeyboardInterrupt):
     """A signal (SIGTERM) turned into the same clean stop as SIGINT."""
 
@@ -203,20 +195,23 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     collector stays off while the long-lived objects of the imports (pydantic's
     validators, numpy, the GL bindings) are made, and they are frozen out of every later
     collection — including the one at exit (docs/performance.md, cold start)."""
-    problem = _executor_error(args) or _out_error(args.out) or _junit_error(args.junit)
+    problem = _executor_error(args) or _out_error(args.out)
     if problem:
         print(f"batchrender: {problem}", file=sys.stderr)
         return EXIT_USAGE
-    from .sandbox import driver_cache_env
+    from .sandbox import CACHE_OFF, driver_cache_env, release_driver_cache, reserve_driver_cache
 
     cache = driver_cache_env(args.out, os.environ)  # before any context or worker is made
     made: list[Path] = []
-    for folder in map(Path, cache.values()):  # Mesa makes only the last folder (and says so)
+    chosen = cache.get("MESA_SHADER_CACHE_DIR")
+    for folder in [Path(chosen)] if chosen else []:
         made = [p for p in (folder, *folder.parents) if not p.exists() and not p.is_symlink()]
-        try:
+        try:  # Mesa makes only the last folder (and says so); its index: see sandbox
             folder.mkdir(parents=True, exist_ok=True)
+            if not reserve_driver_cache(folder):
+                raise OSError("no room for the cache's index")
         except OSError:
-            cache, made = {"MESA_SHADER_CACHE_DISABLE": "true"}, []
+            cache = dict(CACHE_OFF)
     before = {k: os.environ.get(k) for k in cache}
     os.environ.update(cache)
     try:
@@ -227,6 +222,8 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+        if made:  # an index no entry joined (no context made): ours, it goes
+            release_driver_cache(made[0])
         for p in made:  # nothing rendered (no context): the folders made for the cache go
             with contextlib.suppress(OSError):
                 p.rmdir()  # only when empty, deepest first

@@ -10,6 +10,8 @@ not load is one failing ``load`` case. A failure's text is the
 
 from __future__ import annotations
 
+import errno
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,6 +26,7 @@ from .records import (
     SceneRecord,
     checks_of,
 )
+from .sandbox import file_target_problem
 from .sizes import size_key
 
 CHECKS = ("render", "projection", "agreement")
@@ -109,4 +112,12 @@ def _count(el: ET.Element) -> None:
 
 
 def write_junit(path: Path, scenes: Sequence[SceneRecord]) -> None:
+    """Write into ``path`` when it is new or a regular file; anything else (a device, a
+    FIFO, a folder, a link such as ``/dev/stdout``) is refused: an OSError naming it, as a
+    write that failed (the temp file renamed over it would replace what is not ours)."""
+    why = file_target_problem(path)
+    if why and path.is_dir() and not path.is_symlink():
+        raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
+    if why:
+        raise FileExistsError(errno.EEXIST, why, str(path))
     atomic_write(path, junit_xml(scenes))

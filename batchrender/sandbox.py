@@ -3,6 +3,7 @@ GL driver writes for it (its shader cache) stays inside the output folder."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import stat
 from collections.abc import Mapping
@@ -17,13 +18,56 @@ _MESA_CACHE_VARS = ("MESA_SHADER_CACHE_DIR", "MESA_GLSL_CACHE_DIR",
                     "MESA_SHADER_CACHE_DISABLE", "MESA_GLSL_CACHE_DISABLE")
 
 
+#: the cache switched off (for this process and the ones it starts)
+CACHE_OFF = {"MESA_SHADER_CACHE_DISABLE": "true"}
+#: Mesa's index of its cache (``<dir>/mesa_shader_cache/index``): a uint64 and 65536 keys
+#: of 20 bytes, made by ``ftruncate`` and written through ``mmap`` — a page the full disk
+#: cannot back kills the process with SIGBUS. Made here first, its blocks allocated
+#: (zeros: the empty index Mesa makes itself), so Mesa's writes into it never need a block
+MESA_INDEX = ("mesa_shader_cache", "index")
+MESA_INDEX_BYTES = 8 + 65536 * 20
+
+
 def driver_cache_env(out_dir: Path, environ: Mapping[str, str]) -> dict[str, str]:
     """The environment that puts Mesa's shader cache in ``out_dir/.cache`` (instead of
     ``~/.cache``), for this process and the ones it starts; nothing when ``environ``
-    already chooses where it goes or switches it off."""
+    already chooses where it goes or switches it off. When ``out_dir/.cache`` is a link or
+    not a folder, the cache is off: nothing is written through a link, as for a scene's
+    folder."""
     if any(v in environ for v in _MESA_CACHE_VARS):
         return {}
+    cache = out_dir / DRIVER_CACHE
+    if cache.is_symlink() or (os.path.lexists(cache) and not cache.is_dir()):
+        return dict(CACHE_OFF)
     return {"MESA_SHADER_CACHE_DIR": str(out_dir.resolve() / DRIVER_CACHE)}
+
+
+def reserve_driver_cache(folder: Path) -> bool:
+    """Make Mesa's cache index in ``folder`` with its blocks allocated (see
+    :data:`MESA_INDEX`); False when the disk cannot hold it (or the folder holds a link
+    where the index goes): then the cache must be switched off."""
+    sub = folder / MESA_INDEX[0]
+    index = sub / MESA_INDEX[1]
+    created = False
+    try:
+        if sub.is_symlink() or index.is_symlink():
+            return False
+        sub.mkdir(exist_ok=True)
+        created = not os.path.lexists(index)
+        fd = os.open(index, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        try:
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode) or st.st_size > MESA_INDEX_BYTES:
+                return False
+            os.posix_fallocate(fd, 0, MESA_INDEX_BYTES)  # allocates holes, keeps the data
+        finally:
+            os.close(fd)
+    except OSError:
+        if created:  # not Mesa's: a part-made index goes
+            with contextlib.suppress(OSError):
+                index.unlink()
+        return False
+    return True
 
 
 class UnsafePath(ValueError):
@@ -98,6 +142,16 @@ def read_limited(path: Path, limit: int) -> bytes:
         os.close(fd)
 
 
+def release_driver_cache(folder: Path) -> None:
+    """Remove the index :func:`reserve_driver_cache` made in ``folder`` when no cache entry
+    sits beside it (the run made no context): the folder is then as empty as it was."""
+    sub = folder / MESA_INDEX[0]
+    with contextlib.suppress(OSError):
+        if [p.name for p in sub.iterdir()] == [MESA_INDEX[1]]:
+            (sub / MESA_INDEX[1]).unlink()
+            sub.rmdir()
+
+
 def output_path(text: str) -> Path:
     """An output path given on the command line (``--out``, ``--junit``, ``check OUT``),
     for argparse: not empty (``--out ''`` would mean the current folder)."""
@@ -120,7 +174,8 @@ def file_target_problem(path: Path) -> str | None:
         return f"cannot be written: {e.strerror or e}"
     if stat.S_ISLNK(st.st_mode):
         return "is a link: expected a new file or a regular one (a link is not replaced)"
+    if stat.S_ISDIR(st.st_mode):
+        return "is a folder: expected a new file or a regular one"
     if not stat.S_ISREG(st.st_mode):
-        return ("is not a regular file (a device, FIFO or folder): expected a new file or a "
-                "regular one")
+        return "is not a regular file (a device or FIFO): expected a new file or a regular one"
     return None

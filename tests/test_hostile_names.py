@@ -182,30 +182,41 @@ def test_grade_out_a_file_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixt
 
 
 # ---- writes over what is not ours ------------------------------------------------------
+@pytest.mark.gl
 @pytest.mark.parametrize(("target", "why"), [
-    ("/dev/full", "is not a regular file (a device, FIFO or folder)"),
-    ("/dev/null", "is not a regular file (a device, FIFO or folder)"),
-    ("/dev/stdout", "is a link: expected a new file or a regular one"),
-    ("folder", "is not a regular file (a device, FIFO or folder)"),
-    ("link", "is a link: expected a new file or a regular one"),
+    ("/dev/full", "cannot write: is not a regular file (a device or FIFO)"),
+    ("/dev/null", "cannot write: is not a regular file (a device or FIFO)"),
+    ("/dev/stdout", "cannot write: is a link: expected a new file or a regular one"),
+    ("fifo", "cannot write: is not a regular file (a device or FIFO)"),
+    ("folder", "expected a file, found a folder"),
+    ("link", "cannot write: is a link: expected a new file or a regular one"),
 ])
 @pytest.mark.parametrize("command", ["render", "check"])
 def test_junit_is_refused_unless_a_regular_file_or_new(
         tmp_path: Path, target: str, why: str, command: str,
-        capsys: pytest.CaptureFixture[str]) -> None:
+        capsys: pytest.CaptureFixture[str], gpu: Any) -> None:
+    """The batch is rendered and reported; the JUnit file is not written over what is not
+    ours (its temp file renamed over a device, a FIFO or a link would replace it)."""
     (tmp_path / "folder").mkdir()
+    os.mkfifo(tmp_path / "fifo")
     (tmp_path / "mine.xml").write_text("mine")
     (tmp_path / "link").symlink_to(tmp_path / "mine.xml")
+    good = good_scene(tmp_path / "s")
     path = target if target.startswith("/") else str(tmp_path / target)
-    argv = (["--out", str(tmp_path / "out"), "--junit", path, str(tmp_path / "x.json")]
-            if command == "render" else ["check", str(tmp_path), "--junit", path])
+    out = tmp_path / "out"
+    if command == "check":
+        assert cli.main(["-q", "--out", str(out), str(good)]) == 0
+        argv = ["check", "-q", str(out), "--junit", path]
+    else:
+        argv = ["-q", "--out", str(out), "--junit", path, str(good)]
+    capsys.readouterr()
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
     prefix = "batchrender: " if command == "render" else "batchrender check: "
-    assert err.startswith(f"{prefix}--junit {path}: {why}") and err.count("\n") == 1, err
+    assert err.startswith(f"{prefix}{path}: {why}") and err.count("\n") == 1, err
     assert (tmp_path / "mine.xml").read_text() == "mine"
-    assert (tmp_path / "link").is_symlink()
-    assert not (tmp_path / "out").exists()
+    assert (tmp_path / "link").is_symlink() and (tmp_path / "fifo").is_fifo()
+    assert (out / "good" / "64x48.png").is_file() and (out / "report.json").is_file()
 
 
 @pytest.mark.gl
