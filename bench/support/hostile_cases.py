@@ -26,7 +26,9 @@ __all__ = ["ROOT"]  # re-exported for the runner and the entry point
 
 SCENES = ROOT / "scenes"
 SUBMISSION = ROOT / "tests" / "submissions" / "correct"
-CATEGORIES = ("json", "schema", "meshes", "shaders", "environment", "records", "grading", "signals")
+CATEGORIES = ("json", "schema", "meshes", "shaders", "environment", "records", "grading", "signals",
+              # round two (issue 21): bench/support/hostile_round2.py
+              "inflation", "names", "devices", "scale")
 
 #: the command line of every run, a good scene beside the bad input
 RENDER = ["-q", "--out", "out"]

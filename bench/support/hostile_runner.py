@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bench.support import hostile_files, hostile_runs
+from bench.support import hostile_files, hostile_round2, hostile_runs
 from bench.support.hostile_cases import (
     CATEGORIES,
     ROOT,
@@ -94,6 +94,7 @@ def all_cases() -> list[Case]:
         *hostile_runs.records_cases(),
         *hostile_runs.grading_cases(),
         *hostile_runs.signal_cases(),
+        *hostile_round2.round2_cases(),
     ]
 
 
