@@ -130,7 +130,7 @@ def inflation_cases() -> list[Case]:
         meshes={f"s{i}": {"builtin": "sphere", "bands": 512, "segments": 1024 + i}
                 for i in range(200)},
         objects=[{"name": f"o{i}", "mesh": f"s{i}", "material": "m"} for i in range(200)]),
-        "meshes.s7")
+        "meshes.s7", cost=9.0)  # 14 s, 0.9 GB (the seven that fit are made): not in CI's sample
     scene("10,000 objects drawing one million-triangle sphere", lambda: minimal_scene(
         meshes={"s": {"builtin": "sphere", "bands": 512, "segments": 1024}},
         objects=[{"name": f"o{i}", "mesh": "s", "material": "m"} for i in range(10_000)]),
@@ -139,7 +139,7 @@ def inflation_cases() -> list[Case]:
         render={"sizes": ["2048x2048"], "supersample": 4, "msaa": 64}), "render.sizes[0]")
     scene("4096x4096 with MSAA 8 (4 samples here: inside the frame bound, renders)",
           lambda: minimal_scene(render={"sizes": ["4096x4096"], "msaa": 8}),
-          "render.sizes[0]", cost=3.0, codes=ZERO_ONE)
+          "render.sizes[0]", cost=9.0, codes=ZERO_ONE)  # 0.8 GB: not in CI's sample
 
     def ply_texture(d: Path, rng: random.Random) -> Plan:
         write(d / "x.png", b"\x89PNG junk")
