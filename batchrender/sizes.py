@@ -12,7 +12,7 @@ MAX_SIZE = 16384  #: pixels per side (the context may allow less; checked before
 MAX_PIXELS = 64 * 1024 * 1024  #: per frame, after supersampling
 #: the buffers of one frame together (see :func:`frame_bytes`): 3/8 of the 2 GiB a run may
 #: use, leaving the rest to the scene's meshes (twice: ours and the driver's copy) and the
-#: process (docs/scene-format.md#frame-limits). 8192² without MSAA needs 704 MiB
+#: process (docs/scene-format.md#frame-limits). 8192² without MSAA needs all 768 MiB
 MAX_FRAME_BYTES = 768 * 1024 * 1024
 
 SIZE_PATTERN = r"^([1-9][0-9]{0,4})x([1-9][0-9]{0,4})$"
