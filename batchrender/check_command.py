@@ -10,9 +10,11 @@ from pathlib import Path
 
 from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from .outdir import gather
+from .output import write_error
 from .publish import publish
 from .records import BatchResult, SceneRecord, first_line
 from .resolution_check import check_scenes
+from .sandbox import output_path
 from .terminal import summary_lines
 
 
@@ -20,8 +22,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = ("Gather the frames and measures under OUT (from any number of "
                           "runs or CI jobs), run the cross-size checks, rewrite OUT/report.json "
                           "and OUT/index.html.")
-    parser.add_argument("out", type=Path, metavar="OUT", help="the output folder to gather")
-    parser.add_argument("--junit", type=Path, metavar="FILE",
+    parser.add_argument("out", type=output_path, metavar="OUT",
+                        help="the output folder to gather")
+    parser.add_argument("--junit", type=output_path, metavar="FILE",
                         help="also write JUnit XML: one test case per scene × size × check")
     parser.add_argument("-q", "--quiet", action="store_true", help="only the table")
 
@@ -43,7 +46,11 @@ def run(args: argparse.Namespace) -> int:
     check_scenes(scenes)
     renderers = sorted({f.gl_renderer for s in scenes for f in s.frames if f.gl_renderer})
     result = BatchResult(scenes, {"gathered_from": str(out), "renderers": renderers}, out)
-    publish(result, args.junit)
+    try:
+        publish(result, args.junit)
+    except OSError as e:  # a report or --junit that cannot be written: one line
+        print(f"batchrender check: {write_error(e)}", file=sys.stderr)
+        return EXIT_USAGE
     s = result.summary()
     lines = summary_lines(scenes)
     if args.quiet:

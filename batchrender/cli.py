@@ -23,6 +23,7 @@ from typing import Any
 
 from . import __version__
 from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, exit_for_signal
+from .sandbox import output_path
 
 #: Commands that live in their own modules: name → (module, one-line help). The module
 #: defines ``configure(parser)`` (arguments only: light imports) and ``run(args) -> int``;
@@ -48,7 +49,8 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
 
     r = sub.add_parser("render", help="render scenes (the default command)")
     r.add_argument("scenes", nargs="+", type=Path, metavar="SCENE", help="scene JSON files")
-    r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
+    r.add_argument("--out", type=output_path, default=Path("out"),
+                   help="output folder (default: out)")
     r.add_argument("--size", action="append", metavar="WxH", dest="sizes",
                    help="render at this size instead of the scene's sizes (repeatable)")
     r.add_argument("--png-level", type=int, default=None, choices=range(10), metavar="0-9",
@@ -64,7 +66,7 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     r.add_argument("--shard", metavar="K/N",
                    help="render only shard K of N of the (scene, size) pairs (stable per pair)")
-    r.add_argument("--junit", type=Path, metavar="FILE",
+    r.add_argument("--junit", type=output_path, metavar="FILE",
                    help="also write JUnit XML: one test case per scene × size × check")
     r.add_argument("--no-check", action="store_true",
                    help="skip the capture of the vertex positions, the measures and the "
@@ -82,6 +84,22 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command. Its own output can neither stop it nor end in a traceback: names of
+    any bytes and an ASCII terminal are shown escaped; stdout that cannot be written (a
+    full disk, ``/dev/full``) is one line on stderr at the end, and exit code 2."""
+    from .printable import guarded_stdout, printable_streams
+
+    printable_streams()
+    with guarded_stdout() as out:
+        code = _command(argv)
+    if out.error is not None:
+        print(f"batchrender: cannot write to stdout: {out.error.strerror or out.error}",
+              file=sys.stderr)
+        return max(code, EXIT_USAGE)
+    return code
+
+
+def _command(argv: Sequence[str] | None) -> int:
     args_in = list(sys.argv[1:] if argv is None else argv)
     if args_in and args_in[0] not in COMMANDS and not args_in[0].startswith("-"):
         args_in.insert(0, "render")  # `batchrender scenes/*.json` means render
@@ -122,6 +140,14 @@ def _validate(files: Sequence[Path]) -> int:
             bad += 1
             print(f"✗ {e}")
     return EXIT_FAILED if bad else EXIT_OK
+
+
+def _is_file(path: Path) -> bool:
+    """Whether ``path`` names a file; False for a name the system refuses (too long)."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False
 
 
 def _executor_error(args: argparse.Namespace) -> str | None:
@@ -174,16 +200,19 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     if problem:
         print(f"batchrender: {problem}", file=sys.stderr)
         return EXIT_USAGE
-    from .sandbox import driver_cache_env
+    from .sandbox import CACHE_OFF, driver_cache_env, release_driver_cache, reserve_driver_cache
 
     cache = driver_cache_env(args.out, os.environ)  # before any context or worker is made
     made: list[Path] = []
-    for folder in map(Path, cache.values()):  # Mesa makes only the last folder (and says so)
+    chosen = cache.get("MESA_SHADER_CACHE_DIR")
+    for folder in [Path(chosen)] if chosen else []:
         made = [p for p in (folder, *folder.parents) if not p.exists() and not p.is_symlink()]
-        try:
+        try:  # Mesa makes only the last folder (and says so); its index: see sandbox
             folder.mkdir(parents=True, exist_ok=True)
+            if not reserve_driver_cache(folder):
+                raise OSError("no room for the cache's index")
         except OSError:
-            cache, made = {"MESA_SHADER_CACHE_DISABLE": "true"}, []
+            cache = dict(CACHE_OFF)
     before = {k: os.environ.get(k) for k in cache}
     os.environ.update(cache)
     try:
@@ -194,6 +223,8 @@ def _render(args: argparse.Namespace, as_program: bool = False) -> int:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+        if made:  # an index no entry joined (no context made): ours, it goes
+            release_driver_cache(made[0])
         for p in made:  # nothing rendered (no context): the folders made for the cache go
             with contextlib.suppress(OSError):
                 p.rmdir()  # only when empty, deepest first
@@ -250,7 +281,7 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
     except ValueError as e:
         print(f"batchrender: --shard: {e}", file=sys.stderr)
         return EXIT_USAGE
-    missing = [str(f) for f in args.scenes if not f.is_file()]
+    missing = [str(f) for f in args.scenes if not _is_file(f)]
     if missing and len(missing) == len(args.scenes):
         folders = [f for f in args.scenes if f.is_dir()]
         hint = (f" ({folders[0]} is a folder: name its scenes, e.g. {folders[0] / '*.json'})"
