@@ -11,3 +11,4 @@ model_config  # pydantic reads a model's configuration from it
 pytestmark  # pytest reads a test module's marks from it
 cli_gpu  # tests/test_matrix.py: a fixture asked for by name, for what it patches
 _.startup_s, _.grading_s, _.total_s  # grade/runner.Timing: measured, not yet read (issue 18)
+_.namespaced, namespace  # trimesh.resolvers.Resolver: a glTF loader calls it (meshes._folder_files)

@@ -40,7 +40,6 @@ from bench.support.hostile_runs import RECORDS, usage
 
 GiB = 1 << 30
 MiB = 1 << 20
-ROUND2 = ("inflation", "names", "devices", "scale")
 
 
 def sparse_tar(path: Path, name: str, data: bytes, real_size: int) -> Path:
