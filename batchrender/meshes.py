@@ -26,6 +26,7 @@ from typing import IO
 import numpy as np
 from numpy.typing import NDArray
 
+from .obj_plain import read_plain_obj
 from .sandbox import read_limited
 from .scene import BuiltinMesh, FileMesh
 
@@ -241,26 +242,15 @@ def load_trimesh(path: Path, data: bytes | None = None,
     the file shares vertices, flat where it does not), rather than taken from trimesh,
     whose normals depend on optional packages and on how each loader caches them.
     """
-    import trimesh  # heavy import: only when a file mesh needs it
-
     if data is None and path.suffix.lower() == ".obj":  # bytes: scanned, and no mtllib read
         data, file_type = read_limited(path, MAX_MESH_BYTES), "obj"
+    plain = None
     if data is not None and file_type == "obj":
         _check_obj_indices(data)
-    try:
-        if data is None:
-            m = trimesh.load(str(path), force="mesh", process=False)
-        else:  # decompressed or read here, within the limit
-            m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False)
-    except Exception as e:  # trimesh raises many kinds; all mean "unusable file"
-        why = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
-        raise MeshError(f"trimesh cannot read it: {why[:300] or type(e).__name__}") from None
-    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
-        raise MeshError("no triangles in the file")
-    if len(m.faces) > MAX_TRIANGLES:
-        raise MeshError(f"{len(m.faces)} triangles; at most {MAX_TRIANGLES}")
-    faces = np.asarray(m.faces, dtype=np.int64)
-    verts = np.asarray(m.vertices, dtype=np.float64)
+        plain = read_plain_obj(data)  # trimesh's result for a plain OBJ, without its import
+    verts, faces = plain if plain is not None else _trimesh_faces(path, data, file_type)
+    if len(faces) > MAX_TRIANGLES:
+        raise MeshError(f"{len(faces)} triangles; at most {MAX_TRIANGLES}")
     out_of_range = ~(np.abs(verts) <= FLOAT32_MAX).all(axis=1)  # NaN too
     if out_of_range.any():
         i = int(np.flatnonzero(out_of_range)[0])
@@ -274,6 +264,24 @@ def load_trimesh(path: Path, data: bytes | None = None,
         nrm = smooth_normals(verts, faces)
     return np.concatenate([verts[faces].reshape(-1, 3), nrm[faces].reshape(-1, 3)],
                           axis=1).astype(np.float32)
+
+
+def _trimesh_faces(path: Path, data: bytes | None,
+                   file_type: str | None) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The file's vertices and triangles as trimesh reads them (``process=False``)."""
+    import trimesh  # heavy import: only when a file mesh needs it
+
+    try:
+        if data is None:
+            m = trimesh.load(str(path), force="mesh", process=False)
+        else:  # decompressed or read here, within the limit
+            m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds; all mean "unusable file"
+        why = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
+        raise MeshError(f"trimesh cannot read it: {why[:300] or type(e).__name__}") from None
+    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
+        raise MeshError("no triangles in the file")
+    return np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64)
 
 
 #: an OBJ face line: ``f`` and its vertex references (``v``, ``v/vt``, ``v//vn``, ``v/vt/vn``)
