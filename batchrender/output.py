@@ -249,5 +249,12 @@ def finite_json(obj: Any) -> Any:
 
 
 def write_json(path: Path, obj: Any) -> None:
-    text = json.dumps(finite_json(obj), indent=2, ensure_ascii=False, allow_nan=False)
+    """``obj`` as compact JSON (one line; ``python -m json.tool`` indents it), atomically.
+    The C encoder takes it as it is when every value is JSON's already (the usual case);
+    numpy scalars or a non-finite float make it go through :func:`finite_json` first."""
+    try:
+        text = json.dumps(obj, ensure_ascii=False, allow_nan=False, separators=(",", ":"))
+    except (TypeError, ValueError):
+        text = json.dumps(finite_json(obj), ensure_ascii=False, allow_nan=False,
+                          separators=(",", ":"))
     atomic_write(path, (text + "\n").encode())

@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from .contact_sheet import write_index
-from .junit import write_junit
 from .outdir import REPORT
 from .output import write_json
 from .records import BatchResult
@@ -18,4 +17,6 @@ def publish(result: BatchResult, junit: Path | None = None) -> None:
     write_json(result.out_dir / REPORT, result.as_dict())
     write_index(result.out_dir, result.scenes)
     if junit is not None:
+        from .junit import write_junit  # xml.etree: only when asked for
+
         write_junit(junit, result.scenes)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import errno
 import io
+import math
 import os
 import struct
 import sys
@@ -23,7 +24,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from batchrender import output
-from batchrender.output import DEFAULT_PNG_LEVEL, encode_png, png_encoder, write_png
+from batchrender.output import DEFAULT_PNG_LEVEL, encode_png, png_encoder, write_json, write_png
 
 ENCODERS = ("zlib-ng", "pillow")
 
@@ -343,3 +344,11 @@ def test_a_failed_write_names_the_file_asked_for_not_its_temp(tmp_path: Path,
     assert e.value.filename == str(target) and e.value.filename2 is None
     assert output.write_error(e.value).startswith(f"{target}: ")
     assert ".tmp" not in output.write_error(e.value)
+
+
+def test_write_json_is_compact_and_finite(tmp_path: Path) -> None:
+    p = tmp_path / "r.json"
+    write_json(p, {"a": 1, "b": [True, None, 0.1], "c": "é"})  # plain values: as they are
+    assert p.read_text(encoding="utf-8") == '{"a":1,"b":[true,null,0.1],"c":"é"}\n'
+    write_json(p, {"a": [1.5, float("nan")], "b": np.float32(0.25), "c": (np.int64(2), -math.inf)})
+    assert p.read_text(encoding="utf-8") == '{"a":[1.5,null],"b":0.25,"c":[2,null]}\n'

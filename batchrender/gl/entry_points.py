@@ -5,7 +5,6 @@ on the context current on the calling thread."""
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 from functools import cache
 from typing import Any
 
@@ -15,7 +14,9 @@ def _get_proc_address() -> Any:
     try:  # the usual soname first: find_library runs ldconfig in a subprocess
         egl = ctypes.CDLL("libEGL.so.1")
     except OSError:
-        egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
+        from ctypes.util import find_library  # imports subprocess: only when needed
+
+        egl = ctypes.CDLL(find_library("EGL") or "libEGL.so.1")
     get = egl.eglGetProcAddress
     get.restype, get.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
     return get
