@@ -1,43 +1,42 @@
-"""Throughput of batchrender against the floor and pyrender, side by side in one run.
+"""batchrender against the floor (the leanest moderngl program drawing the same frames),
+side by side in one run: every row as a ratio to the floor in the same rounds.
 
     python -m bench.throughput [--quick] [--copies N] [--reps R] [--no-pyrender]
                                [--wait-quiet S] [--keep DIR] [--baseline REV]
                                [--throughput-only]
 
-Workload: the shipped scenes plus N copies of the four-spheres scene with varied materials
-(generated into a temporary folder), at 640×480, 1280×720, 1920×1080, 1080×1920 and
-800×800; once with MSAA off everywhere and once with ``render.msaa: 4`` everywhere.
+Two batches, each at 640×480, 1920×1080, 1080×1920 and 800×800 (the four-spheres scene's
+own sizes): **spheres**, N scenes (default 8) of four Phong spheres of the course mesh
+around a light at the origin (variants of ``scenes/lecture_1_four_spheres.json``: colours
+and shininess), and **shipped**, the shipped scenes (as they are: two with MSAA).
 
-Every contender runs as whole processes on the same frames, R times, interleaved; the run
-with the median wall time is reported:
+Every contender runs as whole processes on the same frames, R rounds (default 7),
+interleaved (a round runs each contender once, seconds apart):
 
-- **floor** (``bench/support/children/floor.py``): the leanest moderngl draw + RGB
-  readback + fastest lossless encode (zlib-ng level 1; fpng too when installed) + plain
-  write;
-- **batchrender**: the CLI (``python -m batchrender render -q --size … SCENES``): with
-  ``--no-check`` (the same work as the floor and pyrender: draw, readback, PNG — what the
-  targets are about), with ``--no-check --jobs 2``, and with its defaults (the resolution
-  check on: the id pass, the measures, the cross-size check) alone and with ``--jobs 2``;
-- **pyrender 0.1.45** (``bench/support/children/pyrender_run.py``) offscreen with EGL, in
-  its own venv ``bench/.venv-pyrender`` (made on first use: ``pip install pyrender==0.1.45
-  zlib-ng``),
-  writing PNGs as its users do (Pillow defaults) and with batchrender's encoder. pyrender
-  always renders with 4× MSAA; a patched run with 0 samples is the like-for-like row for
-  the MSAA-off workload.
+- **floor** (``bench/support/children/floor.py``): one EGL context, one program per shading
+  mode, one VBO per mesh, RGB read into a reused buffer, zlib-ng at batchrender's default
+  level 2, a plain write; its draw lists are exported from the scenes beforehand (not timed);
+- **batchrender** (``python -m batchrender -q --size … SCENES``), always into a fresh
+  ``--out`` (its shader cache is kept there, so every round compiles cold, as a user's first
+  run does): the default command (the check, the records, the report and the page), the
+  same with Mesa's cache warm (``MESA_SHADER_CACHE_DIR``, the floor's condition),
+  ``--no-check`` and ``--jobs 2``;
+- **pyrender 0.1.45** (``bench/support/children/pyrender_run.py``, spheres batch only), in its
+  own venv ``bench/.venv-pyrender`` made on first use (``pip install pyrender==0.1.45
+  zlib-ng``), its MSAA patched to 0 samples (the same frames), PNGs with Pillow's defaults
+  as its users write them.
 
-Every child Python caches its bytecode (``bench.support.processes.BYTECODE_ENV``), as an
-installed package does. Per run: wall time, frames/s, ms per frame in draw / readback /
-encode / write (from each program's own timers; batchrender's report has encode+write as
-one number) and the rest (process start, imports, context, scene loading, the check,
-reports), the child's peak RSS (of the parent process: with --jobs 2, one of the two) and
-CPU utilisation (user+sys over wall, children included; 200 % is both cores). Then the
-targets (met or not), cold start, memory over a long run (``bench.memory``) and the levers
-(``bench.levers``), each of those two in a process of its own.
+The floor and pyrender get Mesa's warm shader cache (their users' ``~/.cache``). Ratios: each
+row's wall time over the floor's in the same round; printed over the quieter half of the
+rounds (the least CPU used by other processes meanwhile: this machine is shared) and over
+all of them, and the same for CPU time (user + sys of the process and its threads, less
+sensitive to other load than wall time). Then: the cold start (one scene, one frame, to the
+first PNG and to exit), memory over a long run (``bench.memory``), the targets, the levers
+(``bench.levers``), each of the last in a process of its own.
 
-``--baseline REV`` adds the four batchrender rows run from REV (checked out with ``git
-worktree`` into the work folder) to the same rounds, and a table of this checkout's wall
-time over REV's per row, paired per round: "unchanged" is a ratio within 5 % of 1.
-``--throughput-only`` stops after the two throughput sections.
+``--baseline REV`` adds the batchrender rows run from REV (checked out with ``git
+worktree`` into a temporary folder) to the same rounds, and their ratios to the floor.
+``--throughput-only`` stops after the two batches.
 """
 
 from __future__ import annotations
@@ -50,7 +49,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -61,12 +60,12 @@ from bench.support.background import Background, busy_cpu_s, own_cpu_s, wait_qui
 from bench.support.processes import CHILDREN, ChildRun, python_env, run_child
 from bench.support.report import machine_line, table
 from bench.support.workload import (
-    FOUR_SPHERES,
+    BATCH_SIZES,
     ROOT,
-    SIZES,
     export_drawlist,
     size_str,
     write_class_workload,
+    write_spheres,
     write_workload,
 )
 
@@ -75,13 +74,14 @@ PYRENDER_VENV = ROOT / "bench" / ".venv-pyrender"
 PYRENDER_PY = PYRENDER_VENV / "bin" / "python"
 PYRENDER_REQS = ["pyrender==0.1.45", "zlib-ng"]
 
+FLOOR = "the floor"
+DEFAULT = "batchrender (the default command)"
+WARM = "batchrender, Mesa's cache warm"
 NO_CHECK = "batchrender --no-check"
-NO_CHECK_J2 = "batchrender --no-check --jobs 2"
-CHECKED = "batchrender (defaults: with the check)"
-CHECKED_J2 = "batchrender --jobs 2 (with the check)"
-PYR_PILLOW = "pyrender, Pillow default PNG"
-PYR_ZLIB = "pyrender, batchrender's encoder"
-PYR_0 = "pyrender, 0 samples (patched), batchrender's encoder"
+JOBS2 = "batchrender --jobs 2"
+PYRENDER = "pyrender 0.1.45, 0 samples, Pillow PNGs"
+#: the issue's targets: row → the largest median ratio to the floor
+TARGETS = {DEFAULT: 1.15, NO_CHECK: 1.08}
 
 
 @dataclass
@@ -127,52 +127,25 @@ def ensure_pyrender_venv() -> str | None:
                                                  "zlib-ng") if k in have)
 
 
-def contenders(pyrender: bool, msaa: bool) -> list[Contender]:
+def contenders(pyrender: bool, warm_cache: Path) -> list[Contender]:
     py = sys.executable
-    floor = [py, str(CHILDREN / "floor.py")]
-    out = [Contender("floor (zlib-ng level 1)", "floor", floor)]
-    try:
-        import fpng  # noqa: F401
-
-        out.append(Contender("floor (fpng)", "floor", [*floor, "--encoder", "fpng"]))
-    except ImportError:
-        pass
-    cli = [py, "-m", "batchrender", "render", "-q"]
-    out += [Contender(NO_CHECK, "batchrender", [*cli, "--no-check"], python_env()),
-            Contender(NO_CHECK_J2, "batchrender", [*cli, "--no-check", "--jobs", "2"],
-                      python_env()),
-            Contender(CHECKED, "batchrender", cli, python_env()),
-            Contender(CHECKED_J2, "batchrender", [*cli, "--jobs", "2"], python_env())]
+    warm = {"MESA_SHADER_CACHE_DIR": str(warm_cache)}
+    cli = [py, "-m", "batchrender", "-q"]
+    out = [Contender(FLOOR, "floor", [py, str(CHILDREN / "floor.py")], warm),
+           Contender(DEFAULT, "batchrender", cli, python_env()),
+           Contender(WARM, "batchrender", cli, {**python_env(), **warm}),
+           Contender(NO_CHECK, "batchrender", [*cli, "--no-check"], python_env()),
+           Contender(JOBS2, "batchrender", [*cli, "--jobs", "2"], python_env())]
     if pyrender:
-        pr = [str(PYRENDER_PY), str(CHILDREN / "pyrender_run.py")]
-        # batchrender's encoder is imported from this checkout (PYTHONPATH); the Pillow run
-        # gets no PYTHONPATH, as a pyrender user's process has none
-        out += [Contender(PYR_PILLOW, "pyrender", pr),
-                Contender(PYR_ZLIB, "pyrender", [*pr, "--encoder", "zlib-ng"], python_env())]
-        if not msaa:
-            out.append(Contender(PYR_0, "pyrender", [*pr, "--encoder", "zlib-ng", "--no-msaa"],
-                                 python_env()))
+        out.append(Contender(PYRENDER, "pyrender", [str(PYRENDER_PY), str(
+            CHILDREN / "pyrender_run.py"), "--no-msaa"], warm))
     return out
 
 
 def baseline_contenders(cs: Sequence[Contender], rev: str, tree: Path) -> list[Contender]:
     """The batchrender contenders again, importing batchrender from ``tree`` (REV)."""
-    env = {"PYTHONPATH": str(tree)}
-    return [Contender(f"{c.name} @ {rev}", c.kind, c.argv, env, tree)
-            for c in cs if c.kind == "batchrender"]
-
-
-def against_baseline(runs: dict[str, list[Result]], rev: str) -> list[list[str]]:
-    """Each batchrender row's wall time over the same row at ``rev``, paired per round."""
-    rows = []
-    for name in (NO_CHECK, NO_CHECK_J2, CHECKED, CHECKED_J2):
-        ratio = paired(runs, name, f"{name} @ {rev}")
-        if ratio is not None:
-            med, lo, hi = ratio
-            rows.append([name, f"{med:.3f}× ({lo:.3f}–{hi:.3f})", "0.95–1.05",
-                         "unchanged" if 0.95 <= med <= 1.05 else
-                         ("faster" if med < 0.95 else "SLOWER")])
-    return rows
+    return [Contender(f"{c.name} @ {rev}", c.kind, c.argv, {**c.env, "PYTHONPATH": str(tree)},
+                      tree) for c in cs if c.kind == "batchrender"]
 
 
 def summarise(c: Contender, run: ChildRun, out: Path) -> Result:
@@ -190,94 +163,93 @@ def summarise(c: Contender, run: ChildRun, out: Path) -> Result:
     return Result(c, run, doc["frames"], doc["ms"])
 
 
+@dataclass
+class Rounds:
+    """Each contender's results, one per round, and the other processes' CPU (% of one core)
+    during each round."""
+
+    runs: dict[str, list[Result]]
+    background: list[float]
+
+    def quieter(self) -> list[int]:
+        """The rounds of the quieter half (at least one): the least background load."""
+        order = sorted(range(len(self.background)), key=self.background.__getitem__)
+        return sorted(order[:max(1, (len(order) + 1) // 2)])
+
+
 def run_all(cs: Sequence[Contender], inputs: dict[str, list[Path]], work: Path, reps: int,
-            sizes: Sequence[str]) -> dict[str, list[Result]]:
-    """Each contender ``reps`` times, interleaved: round r runs every contender once."""
+            sizes: Sequence[str]) -> Rounds:
+    """Each contender ``reps`` times, interleaved: round r runs every contender once, each
+    into a fresh output folder."""
     runs: dict[str, list[Result]] = {c.name: [] for c in cs}
+    background = []
     for _ in range(reps):
+        bg = Background()
         for c in cs:
             out = work / "out" / c.name.replace(" ", "_")
             shutil.rmtree(out, ignore_errors=True)
             key = "scenes" if c.kind == "batchrender" else "drawlists"
             run = run_child(c.command(inputs[key], out, sizes), c.env, c.cwd)
             runs[c.name].append(summarise(c, run, out))
-    return runs
+        background.append(bg.percent())
+    return Rounds(runs, background)
 
 
-def median_run(runs: dict[str, list[Result]]) -> dict[str, Result]:
-    """The run with the median wall time of each contender."""
-    return {k: sorted(v, key=lambda r: r.run.wall_s)[len(v) // 2] for k, v in runs.items()}
-
-
-def paired(runs: dict[str, list[Result]], a: str, b: str) -> tuple[float, float, float] | None:
-    """wall(a) / wall(b) in each round (run minutes apart, the machine's speed drifts; within
-    a round they run seconds apart): (median, min, max) over the rounds."""
-    if a not in runs or b not in runs:
-        return None
-    r = [x.run.wall_s / y.run.wall_s for x, y in zip(runs[a], runs[b], strict=True)]
+def ratios(rounds: Rounds, name: str, cpu: bool = False,
+           which: Sequence[int] | None = None) -> tuple[float, float, float]:
+    """``name``'s wall (or CPU) time over the floor's in the same round: (median, min, max)
+    over the rounds ``which`` (default all)."""
+    idx = range(len(rounds.background)) if which is None else which
+    def t(r: Result) -> float:
+        return r.run.cpu_s if cpu else r.run.wall_s
+    r = [t(rounds.runs[name][i]) / t(rounds.runs[FLOOR][i]) for i in idx]
     return statistics.median(r), min(r), max(r)
 
 
-def throughput_table(runs: dict[str, list[Result]]) -> str:
+def fmt_ratio(r: tuple[float, float, float]) -> str:
+    return f"{r[0]:.2f}× ({r[1]:.2f}–{r[2]:.2f})"
+
+
+def throughput_table(rounds: Rounds) -> str:
+    """Per contender, over the quieter rounds: wall (median, range), the wall ratio to the
+    floor (quieter rounds; all rounds), CPU and its ratio, ms per frame by phase (each
+    program's own timers; batchrender's encode includes the write) and the rest (start,
+    imports, context, scene loading, the check, records and reports), peak RSS."""
+    q = rounds.quieter()
     rows = []
-    for name, r in median_run(runs).items():
-        walls = sorted(x.run.wall_s for x in runs[name])
+    for name, results in rounds.runs.items():
+        kept = [results[i] for i in q]
+        r = sorted(kept, key=lambda x: x.run.wall_s)[len(kept) // 2]
+        walls = sorted(x.run.wall_s for x in kept)
         n = r.frames
         per = {k: v / n for k, v in r.ms.items()}
-        is_br = r.contender.kind == "batchrender"
-        jobs2 = "--jobs 2" in r.contender.name
+        jobs2 = "--jobs 2" in name
         # with --jobs 2 the phases add up over two processes: per frame they are CPU time
         rest = r.run.wall_s * 1e3 / n - (0 if jobs2 else sum(per.values()))
-        rows.append([r.contender.name, f"{r.run.wall_s:.2f} ({walls[0]:.2f}–{walls[-1]:.2f})",
-                     n, f"{n / r.run.wall_s:.1f}",
-                     f"{per['draw']:.1f}", f"{per['readback']:.1f}",
-                     f"{per['encode']:.1f}" + (" (+write)" if is_br else ""),
-                     "" if is_br else f"{per['write']:.1f}",
+        is_br = r.contender.kind == "batchrender"
+        rows.append([name, f"{statistics.median(walls):.3f} ({walls[0]:.2f}–{walls[-1]:.2f})",
+                     "1" if name == FLOOR else fmt_ratio(ratios(rounds, name, which=q)),
+                     "1" if name == FLOOR else f"{ratios(rounds, name)[0]:.2f}×",
+                     f"{statistics.median(x.run.cpu_s for x in kept):.2f}",
+                     "1" if name == FLOOR else f"{ratios(rounds, name, True, q)[0]:.2f}×",
+                     n, f"{per['draw']:.1f}", f"{per['readback']:.1f}",
+                     f"{per['encode'] + per['write']:.1f}",
                      ("(2 processes)" if jobs2 else f"{rest:.1f}")
-                     + (f" (check {r.check_ms / n:.1f})" if r.check_ms else ""),
-                     f"{r.run.peak_rss_mb:.0f}", f"{r.run.cpu_pct:.0f} %"])
-    return table(["run", "wall s (min–max)", "frames", "frames/s", "draw", "readback",
-                  "encode", "write", "rest", "peak RSS MB", "CPU"], rows)
+                     + (f" (check {r.check_ms / n:.1f})" if is_br and r.check_ms else ""),
+                     f"{r.run.peak_rss_mb:.0f}"])
+    return table(["run", "wall s (range)", "wall / floor, quieter rounds (range)",
+                  "wall / floor, all rounds", "CPU s", "CPU / floor", "frames",
+                  "draw ms/frame", "readback", "encode + write", "rest", "peak RSS MB"], rows)
 
 
-def floor_name(runs: dict[str, list[Result]]) -> str:
-    """The fastest floor (median wall)."""
-    return min((k for k, v in runs.items() if v[0].contender.kind == "floor"),
-               key=lambda k: statistics.median(x.run.wall_s for x in runs[k]))
-
-
-def targets(runs: dict[str, list[Result]], msaa: bool) -> list[list[str]]:
-    """The issue's throughput targets on this workload, as ratios of wall times paired per
-    round (:func:`paired`): median (min–max), target, met or not."""
-    fl = floor_name(runs)
-    rows: list[list[str]] = []
-
-    def row(what: str, ratio: tuple[float, float, float] | None, target: str,
-            ok: Callable[[float], bool] | None) -> None:
-        if ratio is not None:
-            med, lo, hi = ratio
-            rows.append([what, f"{med:.2f}× ({lo:.2f}–{hi:.2f})", target,
-                         "—" if ok is None else ("met" if ok(med) else "NOT met")])
-
-    row(f"{NO_CHECK} / {fl}, wall", paired(runs, NO_CHECK, fl), "≤ 1.3", lambda v: v <= 1.3)
-    row(f"{CHECKED} / {fl}, wall", paired(runs, CHECKED, fl), "(none)", None)
-    goal = 3.0 if msaa else 6.0
-    row(f"{NO_CHECK}: throughput / pyrender's (Pillow PNGs)", paired(runs, PYR_PILLOW, NO_CHECK),
-        f"≥ {goal:g}", lambda v: v >= goal)
-    row(f"{NO_CHECK_J2}: throughput / pyrender's", paired(runs, PYR_PILLOW, NO_CHECK_J2),
-        "(none)", None)
-    row(f"{CHECKED}: throughput / pyrender's", paired(runs, PYR_PILLOW, CHECKED), "(none)", None)
-    row(f"{NO_CHECK}: throughput / pyrender's with batchrender's encoder",
-        paired(runs, PYR_ZLIB, NO_CHECK), "(none)", None)
-    row(f"{NO_CHECK}: throughput / pyrender's patched to 0 samples", paired(runs, PYR_0, NO_CHECK),
-        "(none)", None)
-    row("the floor's throughput / pyrender's (the ceiling of that ratio)",
-        paired(runs, PYR_PILLOW, fl), "(none)", None)
-    row("--jobs 2 / --jobs 1, --no-check: throughput", paired(runs, NO_CHECK, NO_CHECK_J2),
-        "≥ 1.7", lambda v: v >= 1.7)
-    row("--jobs 2 / --jobs 1, with the check: throughput", paired(runs, CHECKED, CHECKED_J2),
-        "(none)", None)
-    return rows
+def target_rows(rounds: Rounds, batch: str) -> list[list[str]]:
+    q = rounds.quieter()
+    out = []
+    for name, limit in TARGETS.items():
+        med = ratios(rounds, name, which=q)[0]
+        out.append([f"{name} / the floor, wall, {batch}", f"{med:.2f}×", f"≤ {limit:g}",
+                    "met" if med <= limit else "NOT met"])
+    return out
 
 
 def same_frames(a: Path, b: Path) -> str:
@@ -303,9 +275,9 @@ def identical_pngs(a: Path, b: Path) -> str:
 
 # ---- cold start ----------------------------------------------------------------------------
 def cold_start(cs: Sequence[Contender], scene: Path, drawlist: Path, work: Path,
-               reps: int) -> tuple[str, dict[str, list[float]]]:
-    """Process start → first PNG on disk (its mtime) and → exit, one scene at 1920×1080;
-    returns the table and each contender's times to the first PNG, per round."""
+               reps: int) -> tuple[str, dict[str, list[tuple[float, float]]]]:
+    """One scene at 1920×1080 (a one-frame run): process start → first PNG on disk (its
+    mtime) and → exit; returns the table and each contender's (first PNG, exit) per round."""
     rows = []
     base = [run_child([sys.executable, "-c", "pass"]).wall_s for _ in range(reps)]
     rows.append(["python -c pass", "", f"{statistics.median(base) * 1e3:.0f}", ""])
@@ -325,31 +297,30 @@ def cold_start(cs: Sequence[Contender], scene: Path, drawlist: Path, work: Path,
         first, whole, rss = (statistics.median(v) for v in zip(*per[c.name], strict=True))
         rows.append([c.name, f"{first:.0f}", f"{whole:.0f}", f"{rss:.0f}"])
     return (table(["process", "to first PNG ms (median)", "to exit ms", "peak RSS MB"], rows),
-            {k: [f for f, _, _ in v] for k, v in per.items()})
+            {k: [(f, w) for f, w, _ in v] for k, v in per.items()})
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a fast smoke run")
-    ap.add_argument("--copies", type=int, help="sphere variants (default 8, quick 1)")
-    ap.add_argument("--reps", type=int, help="runs per contender (default 5, quick 1)")
+    ap.add_argument("--copies", type=int, help="Phong-sphere scenes (default 8, quick 2)")
+    ap.add_argument("--reps", type=int, help="rounds (default 7, quick 2)")
     ap.add_argument("--no-pyrender", action="store_true", help="skip pyrender")
     ap.add_argument("--long-frames", type=int, help="frames of the memory run (default 2000)")
     ap.add_argument("--keep", type=Path, help="keep the work folder here (else a temp dir)")
     ap.add_argument("--wait-quiet", type=float, default=0, metavar="S",
                     help="first wait up to S seconds for the machine to be idle")
     ap.add_argument("--baseline", metavar="REV",
-                    help="also run the batchrender rows from this git revision, paired")
+                    help="also run the batchrender rows from this git revision")
     ap.add_argument("--throughput-only", action="store_true",
-                    help="only the two throughput sections (no cold start, memory, levers)")
+                    help="only the two batches (no cold start, memory, levers)")
     a = ap.parse_args(argv)
-    copies = a.copies if a.copies is not None else (1 if a.quick else 8)
-    reps = a.reps or (1 if a.quick else 5)
+    copies = a.copies if a.copies is not None else (2 if a.quick else 8)
+    reps = a.reps or (2 if a.quick else 7)
     long_frames = a.long_frames or (300 if a.quick else 2000)
     work = a.keep or Path(tempfile.mkdtemp(prefix="batchrender-bench-"))
     processes.BYTECODE_ENV.update(PYTHONDONTWRITEBYTECODE="",
-                                PYTHONPYCACHEPREFIX=str(work / "pycache"),
-                                MESA_SHADER_CACHE_DIR=str(work / "mesa-cache"))
+                                  PYTHONPYCACHEPREFIX=str(work / "pycache"))
     t_start, busy0, own0 = time.perf_counter(), busy_cpu_s(), own_cpu_s()
 
     print(f"# batchrender throughput ({machine_line()})")
@@ -363,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run(["git", "worktree", "add", "--detach", "-q", str(base_tree), a.baseline],
                        cwd=ROOT, check=True)
     try:
-        return _run(a, work, copies, reps, long_frames, argv, t_start, busy0, own0, base_tree)
+        return _run(a, work, copies, reps, long_frames, t_start, busy0, own0, base_tree)
     finally:
         if a.baseline:
             subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)], cwd=ROOT,
@@ -372,88 +343,81 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(a: argparse.Namespace, work: Path, copies: int, reps: int, long_frames: int,
-         argv: list[str] | None, t_start: float, busy0: float, own0: float,
-         base_tree: Path) -> int:
-    sizes = [size_str(s) for s in SIZES]
+         t_start: float, busy0: float, own0: float, base_tree: Path) -> int:
+    sizes = [size_str(s) for s in BATCH_SIZES]
     pyr = None if a.no_pyrender else ensure_pyrender_venv()
-    if pyr:
+    if a.no_pyrender:
+        print("# pyrender: left out (--no-pyrender)")
+    elif pyr:
         print(f"# pyrender venv: {pyr}")
 
-    workloads = {}
-    for msaa in (0, 4):
-        scenes = write_workload(work / f"scenes_msaa{msaa}", copies, msaa)
-        dls = [export_drawlist(f, work / f"drawlists_msaa{msaa}" / f"{f.stem}.npz")
-               for f in scenes]
-        workloads[msaa] = {"scenes": scenes, "drawlists": dls}
-    n_frames = len(workloads[0]["scenes"]) * len(sizes)
-    print(f"# workload: {len(workloads[0]['scenes'])} scenes ({copies} sphere variants) × "
-          f"{len(sizes)} sizes = {n_frames} frames: {', '.join(sizes)}")
-    warm = run_child([sys.executable, "-m", "batchrender", "render", "-q", "--size", "64x48",
-                      "--out", str(work / "warm"), *map(str, workloads[0]["scenes"])],
-                     python_env(), ROOT)  # writes the bytecode caches before timing
-    if warm.returncode not in (0, 1):
-        raise RuntimeError(warm.stderr[-3000:])
+    batches = {"spheres": write_spheres(work / "spheres", copies),
+               "shipped": write_workload(work / "shipped", 0)}
+    inputs = {k: {"scenes": files, "drawlists": [
+        export_drawlist(f, work / f"drawlists_{k}" / f"{f.stem}.npz") for f in files]}
+        for k, files in batches.items()}
+    for k, files in batches.items():
+        print(f"# {k}: {len(files)} scenes × {len(sizes)} sizes = {len(files) * len(sizes)} "
+              f"frames ({', '.join(sizes)})")
+    warm_cache = work / "mesa-cache"
+    cs = contenders(pyr is not None, warm_cache)
+    if a.baseline:
+        cs += baseline_contenders(cs, a.baseline, base_tree)
+    for k in batches:  # bytecode caches written, the warm shader cache filled, before timing
+        for c in cs:
+            if c.kind != "pyrender" or k == "spheres":
+                w = run_child(c.command(inputs[k]["scenes" if c.kind == "batchrender"
+                                                  else "drawlists"], work / "warm", ["64x48"]),
+                              c.env, c.cwd)
+                if w.returncode not in (0, 1):
+                    raise RuntimeError(f"{c.name}: {w.stderr[-3000:]}")
+                shutil.rmtree(work / "warm", ignore_errors=True)
 
     if a.wait_quiet and (state := wait_quiet(a.wait_quiet)) != "quiet":
         print(f"# {state}")
     summary: list[list[str]] = []
-    for msaa in (0, 4):
-        bg = Background()
-        cs = contenders(pyr is not None, bool(msaa))
-        if a.baseline:
-            cs += baseline_contenders(cs, a.baseline, base_tree)
-        res = run_all(cs, workloads[msaa], work / f"run_msaa{msaa}", reps, sizes)
-        title = "MSAA off" if not msaa else "4× MSAA (render.msaa: 4; pyrender's own 4×)"
-        print(f"\n### Throughput, {title}, whole processes (the median of {reps} rounds)\n")
-        print(throughput_table(res))
-        print()
-        rows = targets(res, bool(msaa))
-        print(table(["ratio (wall times paired per round)", "median (min–max)", "target", ""],
-                    rows))
-        summary += [[f"{r[0]} ({'4× MSAA' if msaa else 'MSAA off'})", *r[1:]]
-                    for r in rows if r[2] != "(none)"]
-        if not msaa:
-            print("- pyrender's stock rows render with 4× MSAA (it always does); the "
-                  "'0 samples' row is the like-for-like one")
-        outs = work / f"run_msaa{msaa}" / "out"
-        floor_out = outs / floor_name(res).replace(" ", "_")
-        br_out = outs / NO_CHECK.replace(" ", "_")
-        print(f"- same frames: floor vs batchrender, {same_frames(floor_out, br_out)}")
-        j2_out = outs / NO_CHECK_J2.replace(" ", "_")
-        print(f"- --jobs 2 vs --jobs 1: {identical_pngs(br_out, j2_out)}")
-        if a.baseline:
-            print(f"\nThis checkout's wall time / {a.baseline}'s, paired per round:\n")
-            print(table(["batchrender row", "median (min–max)", "unchanged", ""],
-                        against_baseline(res, a.baseline)))
-        print(f"- {bg.line('during this section')}")
+    for k in batches:
+        section = [c for c in cs if c.kind != "pyrender" or k == "spheres"]
+        rounds = run_all(section, inputs[k], work / f"run_{k}", reps, sizes)
+        q = rounds.quieter()
+        print(f"\n### The {k} batch: whole processes, {reps} rounds interleaved\n")
+        print(throughput_table(rounds))
+        print(f"\n- other processes' CPU per round (% of one core): "
+              f"{', '.join(f'{b:.0f}' for b in rounds.background)}; the quieter rounds "
+              f"({len(q)}): {', '.join(f'{rounds.background[i]:.0f}' for i in q)}")
+        outs = work / f"run_{k}" / "out"
+        floor_out = outs / FLOOR.replace(" ", "_")
+        default_out = outs / DEFAULT.replace(" ", "_")
+        print(f"- the floor's PNGs and the default command's: "
+              f"{identical_pngs(floor_out, default_out)}; {same_frames(floor_out, default_out)}")
+        print(f"- --jobs 2 and --jobs 1: "
+              f"{identical_pngs(default_out, outs / JOBS2.replace(' ', '_'))}")
+        summary += target_rows(rounds, k)
 
     if a.throughput_only:
+        print("\n### Targets\n")
+        print(table(["target", "value", "wanted", ""], summary))
         print(f"\n# total {time.perf_counter() - t_start:.0f} s; work folder {work}")
         if not a.keep:
             shutil.rmtree(work, ignore_errors=True)
         return 0
-    cold = [c for c in contenders(pyr is not None, True)
-            if c.name not in (PYR_ZLIB, NO_CHECK_J2, CHECKED_J2)]
-    i = [f.name for f in workloads[0]["scenes"]].index(FOUR_SPHERES.name)
-    print("\n### Cold start: one scene (four spheres), 1920×1080, process start → first PNG\n")
+    cold = [c for c in cs if c.name in (FLOOR, DEFAULT, NO_CHECK, PYRENDER)]
+    scene = batches["spheres"][0]
+    print(f"\n### A one-frame run: {scene.name} at 1920×1080, process start → first PNG, "
+          "→ exit\n")
     bg = Background()
-    text, firsts = cold_start(cold, workloads[0]["scenes"][i], workloads[0]["drawlists"][i],
-                              work, 2 if a.quick else 9)
+    text, times = cold_start(cold, scene, inputs["spheres"]["drawlists"][0], work,
+                             3 if a.quick else 9)
     print(text)
-    fl = min((k for k in firsts if k.startswith("floor")),
-             key=lambda k: statistics.median(firsts[k]))
-    cold_ratio = (0.0, 0.0, 0.0)
-    for k, v in firsts.items():
-        if not k.startswith("floor"):
-            r = [x / y for x, y in zip(v, firsts[fl], strict=True)]
-            ratio = statistics.median(r), min(r), max(r)
-            print(f"- {k} / {fl}, to the first PNG, paired per round: **{ratio[0]:.2f}×** "
-                  f"({ratio[1]:.2f}–{ratio[2]:.2f})")
-            if k == NO_CHECK:
-                cold_ratio = ratio
-    summary.append([f"cold start, {NO_CHECK} / {fl}",
-                    f"{cold_ratio[0]:.2f}× ({cold_ratio[1]:.2f}–{cold_ratio[2]:.2f})", "≤ 1.5",
-                    "met" if cold_ratio[0] <= 1.5 else "NOT met"])
+    for name in times:
+        if name != FLOOR:
+            r = [w / fw for (_, w), (_, fw) in zip(times[name], times[FLOOR], strict=True)]
+            print(f"- {name} / the floor, to exit, paired per round: "
+                  f"**{statistics.median(r):.2f}×** ({min(r):.2f}–{max(r):.2f})")
+            if name == DEFAULT:
+                summary.append([f"one-frame run, {DEFAULT} / the floor, to exit",
+                                f"{statistics.median(r):.2f}×", "≤ 1.2",
+                                "met" if statistics.median(r) <= 1.2 else "NOT met"])
     print(f"- {bg.line('during this section')}")
 
     print(f"\n### Memory over a long run (one in-process worker, the check on, "
@@ -462,8 +426,8 @@ def _run(a: argparse.Namespace, work: Path, copies: int, reps: int, long_frames:
     distinct = write_class_workload(work / "class", 100 if not a.quick else 30)
     rows, notes = [], []
     marks: list[int] = []
-    for label, files in ((f"the workload ({len(workloads[0]['scenes'])} scenes)",
-                          workloads[0]["scenes"]),
+    for label, files in ((f"the spheres batch ({len(batches['spheres'])} scenes)",
+                          batches["spheres"]),
                          (f"{len(distinct)} distinct scenes, each with its own shaders and "
                           "mesh", distinct)):
         mem = run_child([sys.executable, "-m", "bench.memory", "--json", "--frames",
@@ -496,7 +460,7 @@ def _run(a: argparse.Namespace, work: Path, copies: int, reps: int, long_frames:
     print("\n### Levers")
     bg = Background()
     lev = run_child([sys.executable, "-m", "bench.levers", "--out", str(work / "levers"),
-                     *(["--quick"] if a.quick else []), *map(str, workloads[0]["scenes"])],
+                     *(["--quick"] if a.quick else []), *map(str, batches["shipped"])],
                     python_env(), ROOT)
     print(lev.stdout.strip() or lev.stderr[-3000:])
     print(f"- {bg.line('during this section')}")

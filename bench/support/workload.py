@@ -26,6 +26,8 @@ SCENES = ROOT / "scenes"
 FOUR_SPHERES = SCENES / "lecture_1_four_spheres.json"
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720), (1920, 1080), (1080, 1920),
                                       (800, 800))
+#: the batch of issue 23: the four-spheres scene's own sizes
+BATCH_SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1920, 1080), (1080, 1920), (800, 800))
 SHADER_MODES = {"constant": 0, "lambert": 1, "phong": 2, "blinn": 3}
 
 
@@ -50,6 +52,22 @@ def sphere_variant(i: int) -> dict[str, Any]:
         obj["material"] = name
     d["materials"] = mats
     return d
+
+
+def write_spheres(folder: Path, n: int) -> list[Path]:
+    """``n`` variants of the four-spheres scene (four spheres of the course mesh around a
+    light at the origin), every material Phong: sphere variant ``i``'s colours and
+    shininess with its shader set to phong."""
+    folder.mkdir(parents=True, exist_ok=True)
+    files = []
+    for i in range(n):
+        d = sphere_variant(i)
+        for m in d["materials"].values():
+            m["shader"] = "phong"
+        path = folder / f"phong_spheres_{i:03d}.json"
+        path.write_text(json.dumps(d, indent=1))
+        files.append(path)
+    return files
 
 
 def write_workload(folder: Path, copies: int, msaa: int | None = None) -> list[Path]:

@@ -1,7 +1,7 @@
 """The floor: the leanest moderngl program that draws the benchmark's frames and writes them.
 
-    python bench/support/children/floor.py --out DIR [--encoder zlib-ng|fpng] --size WxH ...
-        DRAWLIST.npz...
+    python bench/support/children/floor.py --out DIR [--encoder zlib-ng|fpng] [--level L]
+        --size WxH ... DRAWLIST.npz...
 
 A child program of ``bench.throughput``, which starts it once per round and times the whole
 process.
@@ -13,7 +13,7 @@ into the light's colour), one vertex buffer per mesh, framebuffers and readback 
 reused per size, an MSAA resolve of the colour alone (``glBlitNamedFramebuffer``: the
 depth, which moderngl's ``copy_framebuffer`` resolves too, is never read), RGB read back
 straight into a numpy buffer — top row first, because the projection flips y (so no flip
-and no RGBA→RGB copy) — and the fastest lossless encoder ``bench.encoders`` found, written
+and no RGBA→RGB copy) — and zlib-ng at batchrender's default level (2; ``--level``) or fpng, written
 with a plain ``open().write()``. It imports only moderngl, numpy and the encoder (not
 batchrender): the draw lists come from ``bench.support.workload.export_drawlist``.
 
@@ -120,8 +120,8 @@ def gl_bytes(m: np.ndarray) -> bytes:
 class Encoder:
     """PNG bytes from a contiguous (H, W, 3) top-first image."""
 
-    def __init__(self, name: str) -> None:
-        self.name = name
+    def __init__(self, name: str, level: int) -> None:
+        self.name, self.level = name, level
         self._rows: dict[tuple[int, int], np.ndarray] = {}
         if name == "fpng":
             import fpng
@@ -145,7 +145,7 @@ class Encoder:
             return struct.pack(">I", len(data)) + kind + data + struct.pack(
                 ">I", z.crc32(data, z.crc32(kind)))
         return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-                + chunk(b"IDAT", z.compress(rows, 1)) + chunk(b"IEND", b""))
+                + chunk(b"IDAT", z.compress(rows, self.level)) + chunk(b"IEND", b""))
 
 
 class ColorResolve:
@@ -166,12 +166,12 @@ class ColorResolve:
 
 
 class Floor:
-    def __init__(self, encoder: str) -> None:
+    def __init__(self, encoder: str, level: int) -> None:
         self.ctx = moderngl.create_context(standalone=True, backend="egl")
         self.programs: dict[tuple[int, int, int], moderngl.Program] = {}
         self.vbos: dict[int, moderngl.Buffer] = {}
         self.resolve = ColorResolve()
-        self.encode = Encoder(encoder)
+        self.encode = Encoder(encoder, level)
         self.fbos: dict[tuple[int, int, int], moderngl.Framebuffer] = {}
         self.buffers: dict[tuple[int, int], np.ndarray] = {}
         self.t = {"draw": 0.0, "readback": 0.0, "encode": 0.0, "write": 0.0}
@@ -280,8 +280,9 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--size", action="append", required=True)
     ap.add_argument("--encoder", default="zlib-ng", choices=("zlib-ng", "fpng"))
+    ap.add_argument("--level", type=int, default=2, help="zlib-ng's level (default 2)")
     a = ap.parse_args()
-    floor = Floor(a.encoder)
+    floor = Floor(a.encoder, a.level)
     sizes = [tuple(int(v) for v in s.split("x")) for s in a.size]
     for path in a.drawlists:
         sc = floor.load(path)
