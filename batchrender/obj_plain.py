@@ -2,7 +2,8 @@
 
 "Plain": only ``v x y z`` and ``vn x y z`` lines, triangle ``f`` lines whose references are
 all ``i`` or all ``i//n``, whole-line ``#`` comments and empty lines, single spaces, every
-index positive and in range, every coordinate finite within float32's range. For such a file
+index positive and in range, every coordinate finite within float32's range, at most
+:data:`PLAIN_MAX_BYTES`. For such a file
 :func:`read_plain_obj` gives what trimesh's loader gives with ``process=False`` for the
 drawing: the same positions per triangle corner and the same corners sharing a vertex (the
 same ``v``, or with ``i//n`` the same ``(v, vn)`` pair, as trimesh's ``unmerge_faces``),
@@ -22,11 +23,14 @@ _VERTEX = re.compile(rb"vn? " + _NUM + rb" " + _NUM + rb" " + _NUM)
 _FACE = re.compile(rb"f [1-9]\d* [1-9]\d* [1-9]\d*")
 _FACE_N = re.compile(rb"f ([1-9]\d*)//([1-9]\d*) ([1-9]\d*)//([1-9]\d*) ([1-9]\d*)//([1-9]\d*)")
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: bigger files go to trimesh: its import is then a small part of the read, and its
+#: vectorised reader outruns this one, line by line (docs/performance.md, issue 23)
+PLAIN_MAX_BYTES = 8 << 20
 
 
 def read_plain_obj(data: bytes) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
     """``(vertices (V, 3) float64, faces (F, 3) int64)`` of a plain OBJ, else None."""
-    if b"\r" in data or b"\\" in data or b"\x00" in data or b"mtllib" in data:
+    if len(data) > PLAIN_MAX_BYTES or any(b in data for b in (b"\r", b"\\", b"\x00", b"mtllib")):
         return None
     try:
         data.decode("utf-8")  # comments too: trimesh guesses another charset otherwise

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from batchrender import meshes
 from batchrender.meshes import load_trimesh
-from batchrender.obj_plain import read_plain_obj
+from batchrender.obj_plain import PLAIN_MAX_BYTES, read_plain_obj
 
 
 def through_trimesh(path: Path, monkeypatch: pytest.MonkeyPatch) -> np.ndarray:
@@ -113,3 +113,10 @@ def test_anything_else_is_left_to_trimesh(text: str) -> None:
 
 def test_non_utf8_comments_are_left_to_trimesh() -> None:
     assert read_plain_obj(b"# \xff\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n") is None
+
+
+def test_big_files_are_left_to_trimesh() -> None:
+    tri = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+    assert read_plain_obj(tri) is not None
+    assert read_plain_obj(b"#" * (PLAIN_MAX_BYTES - len(tri) - 1) + b"\n" + tri) is not None
+    assert read_plain_obj(b"#" * (PLAIN_MAX_BYTES - len(tri)) + b"\n" + tri) is None
