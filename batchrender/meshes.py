@@ -26,6 +26,7 @@ from typing import IO, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .obj_plain import read_plain_obj
 from .sandbox import read_limited
 from .scene import BuiltinMesh, FileMesh
 
@@ -311,9 +312,6 @@ def load_trimesh(path: Path, data: bytes | None = None,
     the file shares vertices, flat where it does not), rather than taken from trimesh,
     whose normals depend on optional packages and on how each loader caches them.
     """
-    import trimesh  # heavy import: only when a file mesh needs it
-
-    _quiet_trimesh()
     own_file = data is None  # not a member of an archive nor decompressed: has a folder
     if data is None:
         data, file_type = read_limited(path, MAX_MESH_BYTES), path.suffix.lower().lstrip(".")
@@ -321,25 +319,19 @@ def load_trimesh(path: Path, data: bytes | None = None,
         raise MeshError(f"a .{file_type} mesh is not read: expected one of "
                         + ", ".join(f".{t}" for t in TRIMESH_FORMATS)
                         + " (compressed once, or in an archive)")
+    plain = None
     if file_type == "obj":
         _check_obj_indices(data)
-    resolver = None
-    if own_file and file_type in ("gltf", "glb"):  # buffers through the folder's checks
-        resolver = _folder_files(path.parent, [MAX_MESH_BYTES - len(data)])
-    try:  # skip_materials: no image is read (nor decoded)
-        m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False,
-                         resolver=resolver, skip_materials=True)
-    except MeshError:
-        raise
-    except Exception as e:  # trimesh raises many kinds; all mean "unusable file"
-        why = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
-        raise MeshError(f"trimesh cannot read it: {why[:300] or type(e).__name__}") from None
-    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
-        raise MeshError("no triangles in the file")
-    if len(m.faces) > MAX_TRIANGLES:
-        raise MeshError(f"{len(m.faces)} triangles; at most {MAX_TRIANGLES}")
-    faces = np.asarray(m.faces, dtype=np.int64)
-    verts = np.asarray(m.vertices, dtype=np.float64)
+        plain = read_plain_obj(data)  # trimesh's result for a plain OBJ, without its import
+    if plain is not None:
+        verts, faces = plain
+    else:
+        resolver = None
+        if own_file and file_type in ("gltf", "glb"):  # buffers through the folder's checks
+            resolver = _folder_files(path.parent, [MAX_MESH_BYTES - len(data)])
+        verts, faces = _trimesh_faces(data, file_type, resolver)
+    if len(faces) > MAX_TRIANGLES:
+        raise MeshError(f"{len(faces)} triangles; at most {MAX_TRIANGLES}")
     out_of_range = ~(np.abs(verts) <= FLOAT32_MAX).all(axis=1)  # NaN too
     if out_of_range.any():
         i = int(np.flatnonzero(out_of_range)[0])
@@ -354,6 +346,26 @@ def load_trimesh(path: Path, data: bytes | None = None,
     out: NDArray[np.float32] = np.concatenate(
         [verts[faces].reshape(-1, 3), nrm[faces].reshape(-1, 3)], axis=1).astype(np.float32)
     return out
+
+
+def _trimesh_faces(data: bytes, file_type: str,
+                   resolver: Any) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The vertices and triangles trimesh reads from ``data`` (``process=False``; no
+    material, so no image is read nor decoded)."""
+    import trimesh  # heavy import: only when a file mesh needs it
+
+    _quiet_trimesh()
+    try:
+        m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=False,
+                         resolver=resolver, skip_materials=True)
+    except MeshError:
+        raise
+    except Exception as e:  # trimesh raises many kinds; all mean "unusable file"
+        why = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
+        raise MeshError(f"trimesh cannot read it: {why[:300] or type(e).__name__}") from None
+    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
+        raise MeshError("no triangles in the file")
+    return np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64)
 
 
 #: an OBJ face line: ``f`` and its vertex references (``v``, ``v/vt``, ``v//vn``, ``v/vt/vn``)
