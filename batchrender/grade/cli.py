@@ -38,6 +38,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="wall-clock limit per submission (default: the rubric's)")
     parser.add_argument("--memory-mb", type=int, default=None, metavar="MIB",
                         help="address-space limit per worker (default: the rubric's)")
+    parser.add_argument("--at", metavar="DEADLINE", default=None,
+                        help="each folder is a student's git repository (a clone or a bare "
+                             "mirror): grade its last commit on the default branch at or "
+                             "before DEADLINE ('2024-11-05 23:59', local time unless an "
+                             "offset is given: '2024-11-05 23:59+01:00')")
+    parser.add_argument("--history", type=_workers, nargs="?", const=20, default=None,
+                        metavar="N", help="with --at: also grade every commit up to the "
+                        "deadline that changed a shader (the newest N, default 20) and show "
+                        "on each student's page when each check first passed and broke")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
@@ -76,12 +85,37 @@ def run(args: argparse.Namespace) -> int:
     if unseen:
         print(f"batchrender grade: {unseen} (rename one to grade it)", file=sys.stderr)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
+    origins = None
+    if args.at is not None or args.history is not None:
+        from .repos import parse_deadline, zone_name
+        from .trees import at_deadline
+
+        if args.at is None:
+            print("batchrender grade: --history needs --at (the deadline)", file=sys.stderr)
+            return EXIT_USAGE
+        try:
+            deadline, local = parse_deadline(args.at)
+        except ValueError as e:
+            print(f"batchrender grade: {e}", file=sys.stderr)
+            return EXIT_USAGE
+        print(f"deadline: {deadline.isoformat(sep=' ')} {zone_name(deadline)}"
+              + (" (the local zone: give an offset, +01:00, for another)" if local else ""),
+              flush=True)
     try:
+        if args.at is not None:
+            subs, origins = at_deadline(subs, deadline, rubric, args.out, history=args.history,
+                                        workers=args.workers, progress=say,
+                                        rubric_name=path.name)
         results, timings = grade_class(subs, rubric, args.out, workers=args.workers,
-                                       progress=say, rubric_name=path.name)
+                                       progress=say, rubric_name=path.name, origins=origins)
     except ContextUnavailable as e:
         print(f"batchrender grade: {e}", file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        if args.at is not None:
+            from .trees import remove_trees
+
+            remove_trees(args.out)
     bad = [t for t in timings if t.outcome != "graded"]
     print(f"graded {len(results)} submissions; {len(bad)} hit a limit or failed; "
           + (f"{unseen}; " if unseen else "")

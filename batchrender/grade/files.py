@@ -193,12 +193,26 @@ def shader_files(root: Path, rubric: Rubric) -> list[ShaderFile]:
                 text = read_source(resolve_inside(root, rel))
             except (UnsafePath, ShaderError):
                 continue
-            stage = stage_of(rel, text)
-            if stage is None:
-                continue
-            parent = PurePosixPath(rel).parent.name
-            out.append(ShaderFile(rel, stage, role_of([_stem(rel), parent], rubric)))
+            found = shader_file(rel, text, rubric)
+            if found is not None:
+                out.append(found)
     return sorted(out, key=lambda f: f.rel)
+
+
+def shader_file(rel: str, text: str, rubric: Rubric) -> ShaderFile | None:
+    """The file at ``rel`` holding ``text`` as a shader file (its stage and its name's role),
+    or None when it is not one (:func:`stage_of`)."""
+    stage = stage_of(rel, text)
+    if stage is None:
+        return None
+    parent = PurePosixPath(rel).parent.name
+    return ShaderFile(rel, stage, role_of([_stem(rel), parent], rubric))
+
+
+def names_role(rels: list[str], words: list[str], rubric: Rubric) -> str | None:
+    """The role the first of the files' names gives (their stems), else the first of
+    ``words`` that gives one (what the C++ calls the program)."""
+    return role_of([*(_stem(r) for r in rels), *words], rubric)
 
 
 # ---- pairing by role ---------------------------------------------------------------------------

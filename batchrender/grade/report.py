@@ -29,7 +29,7 @@ from ..output import atomic_write, write_json, write_png
 from .results import CODES, Image, SubmissionResult, rounded
 from .rubric import Rubric
 
-RESERVED = {"index.html", "summary.csv", "timing.json"}
+RESERVED = {"index.html", "summary.csv", "timing.json", "history"}  #: not a student's name
 _LABEL = re.compile(r"[^A-Za-z0-9_.-]+")
 GAP = 6
 
@@ -71,6 +71,7 @@ def submission_dict(res: SubmissionResult, rubric: Rubric, rubric_name: str,
         "items": [i.as_dict(files.get(i.id, {})) for i in res.items],
         "objects": res.objects,
         "thumbnail": "thumb.png" if res.thumbnail is not None else None,
+        **({"origin": rounded(res.origin)} if res.origin is not None else {}),
     }
 
 
@@ -105,14 +106,28 @@ def write_class(out_dir: Path, results: Sequence[SubmissionResult], rubric: Rubr
     ids = [i.id for i in rubric.items]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["student", "score", "max", *ids, "findings"])
+    commits = any(r.origin is not None for r in results)  # graded from repositories
+    w.writerow(["student", "score", "max", *ids, "findings",
+                *(COMMIT_COLUMNS if commits else ())])
     for r in results:
         by = {i.id: i for i in r.items}
         w.writerow([r.student, f"{r.score:g}", f"{r.max_points:g}",
                     *(f"{by[k].score:g}" if k in by else "" for k in ids),
-                    " ".join(dict.fromkeys(f.code for f in r.all_findings()))])
+                    " ".join(dict.fromkeys(f.code for f in r.all_findings())),
+                    *(_commit_cells(r.origin) if commits else ())])
     atomic_write(out_dir / "summary.csv", buf.getvalue().encode())
     atomic_write(out_dir / "index.html", class_page(results, rubric, rubric_name).encode())
+
+
+#: summary.csv's columns for a class graded from repositories
+COMMIT_COLUMNS = ("commit", "committed", "authored", "message")
+
+
+def _commit_cells(origin: dict[str, Any] | None) -> list[str]:
+    c = (origin or {}).get("commit") or {}
+    return [c.get("sha", ""), c.get("committed", ""),
+            c.get("authored", "") if c.get("authored") != c.get("committed") else "",
+            c.get("subject", "")]
 
 
 _STYLE = """
@@ -204,6 +219,8 @@ def student_page(data: dict[str, Any]) -> str:
              f"<p class=\"muted\">{_e(data['rubric']['title'])}. "
              "<a href=\"../index.html\">All students</a> · "
              "<a href=\"report.json\">report.json</a></p>"]
+    if data.get("origin"):
+        parts += _origin(data["origin"])
     if data["findings"]:
         parts.append("<h2>The submission</h2>")
         parts += [_finding(f) for f in data["findings"]]
@@ -246,3 +263,56 @@ def student_page(data: dict[str, Any]) -> str:
 
 def _finding(f: dict[str, Any]) -> str:
     return (f'<div class="finding"><code>{_e(f["code"])}</code> {_e(f["message"])}</div>')
+
+
+def _origin(o: dict[str, Any]) -> list[str]:
+    """The student page's account of where the graded files came from."""
+    out = ["<h2>What was graded</h2>"]
+    c = o.get("commit")
+    if c:
+        dates = f"committed {_e(c['committed'])}" + (
+            f", authored {_e(c['authored'])}" if c.get("authored") != c["committed"] else "")
+        out.append(f"<p>Commit <code>{_e(c['sha'][:10])}</code> on "
+                   f"<code>{_e(o.get('branch', ''))}</code> of <code>{_e(o.get('folder', ''))}"
+                   f"</code> ({dates}), the last at or before the deadline "
+                   f"{_e(o.get('deadline', ''))}: <q>{_e(c['subject'])}</q></p>")
+        if c.get("message", "").strip() != c["subject"].strip():
+            out.append(f"<pre class=\"muted\">{_e(c['message'])}</pre>")
+    for note in o.get("notes", []):
+        out.append(f'<p class="muted">{_e(note)}</p>')
+    if o.get("programs"):
+        rows = "".join(f"<tr><td>{_e(p['role'])}</td><td><code>{_e(p['vertex'])}</code></td>"
+                       f"<td><code>{_e(p['fragment'])}</code></td><td>{_e(p['from'])}</td></tr>"
+                       for p in o["programs"])
+        out.append("<table><thead><tr><th>role</th><th>vertex</th><th>fragment</th>"
+                   f"<th>paired by</th></tr></thead><tbody>{rows}</tbody></table>")
+    if o.get("cpp_pairs"):
+        out.append("<details><summary>every pair the C++ makes</summary><ul>" + "".join(
+            f"<li>{_e(p)}</li>" for p in o["cpp_pairs"]) + "</ul></details>")
+    if o.get("unused"):
+        out.append("<p>Shader files the C++ never names (not graded): "
+                   + ", ".join(f"<code>{_e(u)}</code>" for u in o["unused"]) + "</p>")
+    if o.get("history"):
+        out += _history(o["history"])
+    return out
+
+
+def _history(h: dict[str, Any]) -> list[str]:
+    """Per commit that changed a shader, each check's verdict; when each first passed and
+    when it broke."""
+    ids = h["items"]
+    rows = []
+    for c in h["commits"]:
+        cells = "".join(
+            f'<td class="{_e(c["status"].get(i, "not_run"))}">'
+            f'{ {"pass": "✓", "fail": "✗"}.get(c["status"].get(i, ""), "–") }</td>'
+            for i in ids)
+        rows.append(f"<tr><td><code>{_e(c['sha'][:10])}</code></td><td>{_e(c['committed'])}"
+                    f"</td><td>{_e(c['subject'])}</td><td class=\"num\">{c['score']:g}</td>"
+                    f"{cells}</tr>")
+    events = "".join(f"<li>{_e(e)}</li>" for e in h.get("events", []))
+    head = "".join(f"<th>{_e(i)}</th>" for i in ids)
+    more = (f"<p class=\"muted\">{_e(h['note'])}</p>" if h.get("note") else "")
+    return ["<h2>History</h2>", more, f"<ul>{events}</ul>" if events else "",
+            "<table><thead><tr><th>commit</th><th>committed</th><th>message</th><th>score</th>"
+            f"{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"]

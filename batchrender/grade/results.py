@@ -31,6 +31,10 @@ CODES: dict[str, str] = {
     "worker_crashed": "the worker process died (signal or exit code)",
     "internal_error": "a grader bug: reported, the other items go on",
     "no_role": "a shader's role cannot be told from its file's (or material's) name",
+    "no_commit": "the repository has no commit at or before the deadline",
+    "repo_error": "not a git repository, a corrupt one, or one that points outside itself",
+    "repo_limit": "the repository's tree is over a limit (files, depth, bytes)",
+    "cpp_shader": "the shaders exist only as string literals in the C++: none is graded",
     # one rubric item
     "no_shader": "the scene has no material with the student's own shader for this role",
     "missing_input": "a shader does not read an input the item requires",
@@ -111,6 +115,17 @@ class ItemResult:
         return out
 
 
+@dataclass(frozen=True)
+class Origin:
+    """What the parent knows of a submission before a worker grades it: where its files came
+    from (``info``, for the report), its findings so far, and whether there is anything to
+    grade at all (a repository without a commit before the deadline has not)."""
+
+    info: dict[str, Any]
+    findings: list[Finding] = field(default_factory=list)
+    gradable: bool = True
+
+
 @dataclass
 class SubmissionResult:
     student: str  #: output folder name
@@ -119,6 +134,9 @@ class SubmissionResult:
     items: list[ItemResult] = field(default_factory=list)
     objects: list[dict[str, Any]] = field(default_factory=list)  #: bodies, roles, shaders
     thumbnail: Image | None = None
+    #: where the graded files came from (a repository's commit, the C++'s pairing), if not
+    #: a folder as it is
+    origin: dict[str, Any] | None = None
 
     @property
     def score(self) -> float:

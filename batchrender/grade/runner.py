@@ -16,7 +16,7 @@ import os
 import re
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
@@ -26,7 +26,7 @@ from ..errors import ContextUnavailable
 from ..output import write_json
 from ..threads import lp_threads_for
 from . import report
-from .results import Finding, ItemResult, SubmissionResult
+from .results import Finding, ItemResult, Origin, SubmissionResult
 from .rubric import Rubric
 from .worker import Job, main
 
@@ -104,21 +104,31 @@ def grade_class(
     workers: int | None = None,
     progress: Progress | None = None,
     rubric_name: str = "",
+    origins: Mapping[str, Origin] | None = None,
 ) -> tuple[list[SubmissionResult], list[Timing]]:
     """Grade every submission; write ``out_dir/<student>/``, ``summary.csv``,
     ``index.html`` and ``timing.json``. Raises :class:`ContextUnavailable` when the
-    workers cannot make a context at all."""
+    workers cannot make a context at all. ``origins``: per student, where the files came
+    from (a repository's commit: :mod:`batchrender.grade.trees`); one that is not gradable
+    is reported with its findings and no worker."""
     say = progress or (lambda _m: None)
     n_workers = max(1, workers or default_workers())
     spawn = mp.get_context("spawn")
     limits = rubric.limits
+    origins = origins or {}
     pending = deque(Job(name, str(folder), rubric, limits.memory_mb, lp_threads_for(n_workers))
-                    for name, folder in submissions)
+                    for name, folder in submissions
+                    if name not in origins or origins[name].gradable)
     running: dict[Connection, _Run] = {}
     results: list[SubmissionResult] = []
     timings: list[Timing] = []
     out_dir.mkdir(parents=True, exist_ok=True)
-    total = len(pending)
+    total = len(submissions)
+    for name, folder in submissions:
+        if name in origins and not origins[name].gradable:
+            results.append(_ungradable(name, folder, origins[name], rubric))
+            report.write_submission(out_dir, results[-1], rubric, rubric_name)
+            say(f"[{len(results)}/{total}] {name}: not graded" + _codes(results[-1]))
     try:
         while pending or running:
             while pending and len(running) < n_workers:
@@ -130,6 +140,8 @@ def grade_class(
                 child.close()  # the worker holds the only write end: its exit is our EOF
                 now = time.monotonic()
                 running[parent] = _Run(job, proc, parent, now, now + limits.startup_seconds)
+                if job.student in origins:
+                    _with_origin(running[parent].result, origins[job.student])
             timeout = max(0.0, min(r.deadline for r in running.values()) - time.monotonic())
             for conn in wait(list(running), timeout):
                 assert isinstance(conn, Connection)
@@ -152,6 +164,23 @@ def grade_class(
     write_json(out_dir / "timing.json",
                {"workers": n_workers, "submissions": [t.__dict__ for t in timings]})
     return results, timings
+
+
+def _with_origin(res: SubmissionResult, origin: Origin) -> None:
+    res.origin = origin.info
+    res.folder = str(origin.info.get("folder", res.folder))
+    res.findings += origin.findings
+
+
+def _ungradable(name: str, folder: Path, origin: Origin, rubric: Rubric) -> SubmissionResult:
+    """A submission with nothing to grade (its origin says why): every item not run."""
+    res = SubmissionResult(name, folder.name)
+    _with_origin(res, origin)
+    codes = ", ".join(dict.fromkeys(f.code for f in origin.findings)) or "nothing to grade"
+    for item in rubric.items:
+        res.items.append(ItemResult(item.id, item.title, item.points, "not_run",
+                                    reason=f"the submission could not be read ({codes})"))
+    return res
 
 
 def _probe(conn: Connection) -> None:
