@@ -120,15 +120,17 @@ def test_no_commit_before_the_deadline_and_a_shallow_clones_limit(tmp_path: Path
     assert e.value.kind == "no_commit" and "--unshallow" in str(e.value)
 
 
-def test_corrupt_and_outward_pointing_repositories_are_refused(tmp_path: Path) -> None:
+def test_corrupt_and_outward_pointing_repositories_are_refused(tmp_path: Path,
+                                                             rubric: Rubric) -> None:
     path = _student(tmp_path / "fay")
     repo = repos.open_repo(path)
     c = repos.commit_at(repo, DEADLINE)
     blob = git(path, "rev-parse", f"{c.sha}:shaders/phong.frag")
     (path / ".git" / "objects" / blob[:2] / blob[2:]).unlink()
-    with pytest.raises(repos.RepoError) as e:
-        repos.read_tree(repo, c.sha, lambda p: True)
-    assert e.value.kind == "repo_error" and "shaders/phong.frag" in str(e.value)
+    assert repos.read_tree(repo, c.sha, lambda p: True).missing == ["shaders/phong.frag"]
+    _, origin = trees.prepare("fay", path, DEADLINE, rubric, tmp_path / "out")
+    assert [f.code for f in origin.findings] == ["repo_error"]
+    assert "shaders/phong.frag are missing" in origin.findings[0].message
     # a commit object gone: the walk itself fails
     (path / ".git" / "objects" / c.sha[:2] / c.sha[2:]).unlink()
     with pytest.raises(repos.RepoError) as e:

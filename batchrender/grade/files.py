@@ -209,10 +209,23 @@ def shader_file(rel: str, text: str, rubric: Rubric) -> ShaderFile | None:
     return ShaderFile(rel, stage, role_of([_stem(rel), parent], rubric))
 
 
-def names_role(rels: list[str], words: list[str], rubric: Rubric) -> str | None:
-    """The role the first of the files' names gives (their stems), else the first of
-    ``words`` that gives one (what the C++ calls the program)."""
-    return role_of([*(_stem(r) for r in rels), *words], rubric)
+def names_role(rels: list[str], words: str, rubric: Rubric) -> tuple[str | None, int]:
+    """The role the first of the files' names gives (their stems; :func:`role_of`), else
+    the one ``words`` (what the C++ calls the program: ``phongShader``) name outright — a
+    role's own name, not a word that describes one (``basicTexture`` is no constant) — and
+    the index of what gave it (``len(rels)`` for ``words``)."""
+    tiers = role_tiers(rubric)
+    for k, rel in enumerate(rels):
+        low = _squash(_stem(rel))
+        for t, tier in enumerate(tiers):  # as role_of: names, then hints, per name
+            for role, names in tier:
+                if any(_squash(w) and _squash(w) in low for w in names):
+                    return role, k * len(tiers) + t
+    low = _squash(words)
+    for role, names in tiers[0]:
+        if any(_squash(w) and _squash(w) in low for w in names):
+            return role, len(rels) * len(tiers)
+    return None, len(rels) * len(tiers)
 
 
 # ---- pairing by role ---------------------------------------------------------------------------

@@ -13,6 +13,8 @@
   byte of it is read), then ``cat-file --batch`` for the wanted blobs only. Bounded: the
   entries (:data:`MAX_ENTRIES`), the path depth (:data:`MAX_DEPTH`), the bytes read
   (:data:`MAX_BYTES`), each file (:data:`MAX_FILE_BYTES`; a larger one is skipped and named).
+  A wanted file whose object is absent (a partial clone's, or a corrupt repository's) is
+  named in ``missing``; a missing commit or tree is a ``repo_error``.
   Links (mode 120000) and submodules (160000) are never followed.
 
 Git runs with a clean environment (no system or global config, no replace objects, no
@@ -294,6 +296,7 @@ class TreeFiles:
     skipped_large: list[str]  #: wanted files over MAX_FILE_BYTES (not read)
     links: list[str]  #: wanted names that are symbolic links (never followed)
     submodules: list[str]
+    missing: list[str]  #: wanted files whose object is not in the repository
 
 
 def _safe_path(path: str) -> bool:
@@ -325,6 +328,7 @@ def read_tree(repo: Repo, commit: str, wanted: Callable[[str], bool], *,
     large: list[str] = []
     links: list[str] = []
     subs: list[str] = []
+    missing: list[str] = []
     total = 0
     n = 0
     for mode, kind, sha, size, path in _entries(out):
@@ -342,9 +346,9 @@ def read_tree(repo: Repo, commit: str, wanted: Callable[[str], bool], *,
         if mode == "120000":
             links.append(path)
             continue
-        if size is None:  # ls-tree could not read the object
-            raise RepoError("repo_error", f"{path}: its object {sha[:10]} is missing or "
-                            "corrupt")
+        if size is None:  # the object is not there (a partial clone, or corrupt)
+            missing.append(path)
+            continue
         if size > MAX_FILE_BYTES:
             large.append(path)
             continue
@@ -355,7 +359,7 @@ def read_tree(repo: Repo, commit: str, wanted: Callable[[str], bool], *,
         want.append((path, sha, size))
         if len(want) > max_files:
             raise RepoError("repo_limit", f"more than {max_files} shader and source files")
-    return TreeFiles(_cat(repo, want), n, large, links, subs)
+    return TreeFiles(_cat(repo, want), n, large, links, subs, missing)
 
 
 def _cat(repo: Repo, want: list[tuple[str, str, int]]) -> dict[str, bytes]:

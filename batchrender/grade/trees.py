@@ -67,24 +67,46 @@ class _Choice:
 
 def choose_programs(shaders: dict[str, files.ShaderFile], found: pairing.CppPairing,
                     rubric: Rubric) -> tuple[list[_Choice], list[str]]:
-    """Per role the program graded (see the module docstring), and every C++ pair
-    described with its role."""
+    """Per role the program graded, and every C++ pair described with its role. Per role
+    the C++'s pair whose role is surest (the fragment file's name, then the vertex file's,
+    then the C++'s name for it), from the C++ folder whose pairs give the most roles (a
+    repository of several projects: the one with the lighting exercise), then the first
+    by file and line. A role no pair gives: the name rules over the files the C++ names,
+    without the vertex shaders it pairs only with fragment shaders of no role (a skybox's)."""
     roles = list(rubric.submission.roles)
-    chosen: dict[str, _Choice] = {}
+    ranked = []
     described = []
     for p in sorted(found.pairs, key=lambda p: _where_key(p.where)):
         rels = [p.fragment, p.vertex] if p.fragment != p.vertex else [p.fragment]
-        role = files.names_role(rels, [p.words], rubric)
+        role, sure = files.names_role(rels, p.words, rubric)
         described.append(f"{p.describe()} ({role or 'no role'})")
+        # the C++ file's own name agreeing (PhongShader.cpp) breaks a tie
+        own, _ = files.names_role([], PurePosixPath(p.where.rpartition(":")[0]).stem, rubric)
+        ranked.append((p, role, 2 * sure + (own != role)))
+    per_folder: dict[str, set[str]] = {}
+    for p, role, _ in ranked:
+        if role in roles:
+            per_folder.setdefault(_folder(p.where), set()).add(role)
+    chosen: dict[str, _Choice] = {}
+    for p, role, _ in sorted(ranked, key=lambda r: (-len(per_folder.get(_folder(r[0].where),
+                                                                          ())), r[2],
+                                                     _where_key(r[0].where))):
         if role in roles and role not in chosen:
             chosen[role] = _Choice(role, p.vertex, p.fragment, p.where)
     if len(chosen) < len(roles):
-        pool = [f for rel, f in sorted(shaders.items()) if not found.named or rel in found.named]
+        dedicated = {p.vertex for p, role, _ in ranked if role is None} - {
+            p.vertex for p, role, _ in ranked if role is not None}
+        pool = [f for rel, f in sorted(shaders.items())
+                if (not found.named or rel in found.named) and rel not in dedicated]
         by_name = files.pair(pool, rubric)
         for role, (v, f) in by_name.programs.items():
             if role not in chosen:
                 chosen[role] = _Choice(role, v, f, "file names")
     return [chosen[r] for r in roles if r in chosen], described
+
+
+def _folder(where: str) -> str:
+    return str(PurePosixPath(where.rpartition(":")[0]).parent)
 
 
 def _where_key(where: str) -> tuple[str, int]:
@@ -118,6 +140,16 @@ def prepare(name: str, folder: Path, deadline: datetime, rubric: Rubric, work: P
     if tree.skipped_large:
         notes.append(f"files over {repos.MAX_FILE_BYTES // 1024} KiB not read: "
                      f"{', '.join(tree.skipped_large[:10])}")
+    findings: list[Finding] = []
+    lost = [p for p in tree.missing if p.lower().endswith(files.SHADER_EXTENSIONS)]
+    if lost:
+        findings.append(Finding("repo_error", None, f"{folder.name}: the objects of "
+                                f"{', '.join(lost[:5])}{' …' if len(lost) > 5 else ''} are "
+                                "missing from the repository (corrupt, or a partial clone): "
+                                "graded without them", {"missing": lost[:100]}))
+    if len(tree.missing) > len(lost):
+        notes.append(f"objects missing (not read): "
+                     f"{', '.join(p for p in tree.missing if p not in lost)[:400]}")
     shaders: dict[str, files.ShaderFile] = {}
     keep: dict[str, bytes] = {}
     cpp: dict[str, str] = {}
@@ -134,7 +166,6 @@ def prepare(name: str, folder: Path, deadline: datetime, rubric: Rubric, work: P
             if found is not None:
                 shaders[rel] = found
     scene = rubric.submission.scene
-    findings: list[Finding] = []
     if scene in tree.files:  # the repository has a scene of the rubric's: graded as it is
         keep.update({r: d for r, d in tree.files.items() if not pairing.is_cpp(r)})
         notes.append(f"graded with the repository's own {scene}")
