@@ -13,6 +13,7 @@ import pytest
 from gitrepos import HAS_GIT, commit, course_shaders, git, snapshot
 
 from batchrender.grade import repos, trees
+from batchrender.grade.results import ItemResult, SubmissionResult
 from batchrender.grade.rubric import Rubric, default_rubric_path, load_rubric
 
 pytestmark = pytest.mark.skipif(not HAS_GIT, reason="git is not installed")
@@ -245,3 +246,64 @@ def test_unreadable_repositories_are_one_finding_each(tmp_path: Path, rubric: Ru
     _, origin = trees.prepare("lea", path, DEADLINE, rubric, tmp_path / "out")
     assert [f.code for f in origin.findings] == ["repo_error"]
     assert origin.findings[0].message.startswith("lea: ")
+
+
+# ---- --history ---------------------------------------------------------------------------------
+def _result(name: str, statuses: dict[str, str], rubric: Rubric) -> SubmissionResult:
+    res = SubmissionResult(name, name)
+    for item in rubric.items:
+        st = statuses.get(item.id, "pass")
+        res.items.append(ItemResult(item.id, item.title, item.points, st,  # type: ignore[arg-type]
+                                    item.points if st == "pass" else 0.0))
+    return res
+
+
+def test_history_grades_each_shader_commit_once_and_tells_when_checks_broke(
+        tmp_path: Path, rubric: Rubric) -> None:
+    path = tmp_path / "mia"
+    shas = [commit(path, {**course_shaders("shaders/"), "src/App.cpp": CPP,
+                          "shaders/stale.frag": "// never loaded\n"}, "cv6 start",
+                   "2024-11-01T10:00:00+01:00")]
+    shas.append(commit(path, {"src/App.cpp": CPP + "// tidy\n"}, "C++ only",
+                       "2024-11-02T10:00:00+01:00"))  # no shader changed: not graded
+    shas.append(commit(path, {"shaders/phong.frag": "// phong broken\n"}, "try blinn",
+                       "2024-11-03T10:00:00+01:00"))
+    shas.append(commit(path, {"shaders/stale.frag": "// still never loaded\n"}, "stale",
+                       "2024-11-04T10:00:00+01:00"))  # only an unused file: same grade
+    shas.append(commit(path, {"shaders/phong.frag": course_shaders("")["phong.frag"]},
+                       "fix phong", "2024-11-05T10:00:00+01:00"))
+    commit(path, {"shaders/phong.frag": "// after the deadline\n"}, "late",
+           "2024-11-06T10:00:00+01:00")
+    subs, origins, plan = trees.history_of([("mia", path)], DEADLINE, rubric, tmp_path / "out")
+    short = [s[:10] for s in shas]
+    # "fix phong" puts back the first commit's very files: graded once, as that one
+    graded = [f"mia@{short[k]}" for k in (0, 2)]
+    assert [name for name, _ in subs] == graded
+    assert [(sub, c.subject, same) for sub, c, same in plan["mia"]["commits"]] == [
+        (graded[0], "cv6 start", graded[0]), (graded[1], "try blinn", graded[1]),
+        (f"mia@{short[3]}", "stale", graded[1]), (f"mia@{short[4]}", "fix phong", graded[0])]
+    assert plan["mia"]["total"] == 4 and set(origins) == set(graded)
+    assert not (tmp_path / "out" / trees.TREES_DIR / trees.HISTORY_DIR / f"mia@{short[3]}"
+                ).exists()
+    results = {graded[0]: _result(graded[0], {}, rubric),
+               graded[1]: _result(graded[1], {"phong_specular": "fail", "wrong_side": "fail"},
+                                  rubric)}
+    t = trees.timeline(plan["mia"], results, rubric)
+    assert [r["status"]["phong_specular"] for r in t["commits"]] == ["pass", "fail", "fail",
+                                                                     "pass"]
+    assert [r["score"] for r in t["commits"]] == [10, 6, 6, 10]
+    assert t["commits"][2]["same_as"] == short[2] and t["commits"][3]["same_as"] == short[0]
+    events = t["events"]
+    assert f"phong_specular broke at {short[2]} (2024-11-03T10:00:00+01:00: try blinn)" \
+        in events
+    assert f"phong_specular passed again at {short[4]} (2024-11-05T10:00:00+01:00: fix phong)" \
+        in events
+    assert f"wrong_side first passed at {short[0]} (2024-11-01T10:00:00+01:00: cv6 start)" \
+        in events
+    assert not any(e.startswith("models broke") for e in events)
+    # bounded: the newest commits only, and the page says how many there were
+    subs, _, plan = trees.history_of([("mia", path)], DEADLINE, rubric, tmp_path / "out2",
+                                     limit=2)
+    assert [c.subject for _, c, _ in plan["mia"]["commits"]] == ["stale", "fix phong"]
+    t = trees.timeline(plan["mia"], {}, rubric)
+    assert t["note"] == "the newest 2 of 4 commits that changed a shader"

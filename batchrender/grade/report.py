@@ -307,8 +307,10 @@ def _history(h: dict[str, Any]) -> list[str]:
             f'<td class="{_e(c["status"].get(i, "not_run"))}">'
             f'{ {"pass": "✓", "fail": "✗"}.get(c["status"].get(i, ""), "–") }</td>'
             for i in ids)
+        same = (f' <span class="muted">(as {_e(c["same_as"])}: only unused files changed)'
+                "</span>" if c.get("same_as") else "")
         rows.append(f"<tr><td><code>{_e(c['sha'][:10])}</code></td><td>{_e(c['committed'])}"
-                    f"</td><td>{_e(c['subject'])}</td><td class=\"num\">{c['score']:g}</td>"
+                    f"</td><td>{_e(c['subject'])}{same}</td><td class=\"num\">{c['score']:g}</td>"
                     f"{cells}</tr>")
     events = "".join(f"<li>{_e(e)}</li>" for e in h.get("events", []))
     head = "".join(f"<th>{_e(i)}</th>" for i in ids)

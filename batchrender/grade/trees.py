@@ -12,11 +12,14 @@ them when it names none). What was done goes into the submission's :class:`Origi
 commit, the programs and where each pairing came from, the files the C++ never names.
 
 ``--history`` (:func:`history`): the same for every first-parent commit up to the deadline
-that changed a shader file (the newest :data:`MAX_HISTORY`), each its own submission.
+that changed a shader file (the newest :data:`MAX_HISTORY`), each its own submission —
+graded once per distinct content: a commit that changed only files the C++ never names gets
+the grade of the commit before it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 from collections.abc import Callable
@@ -227,13 +230,35 @@ def history_of(subs: list[tuple[str, Path]], deadline: datetime, rubric: Rubric,
         except repos.RepoError:
             continue  # the deadline's own grading says what is wrong
         names = []
+        seen: dict[str, str] = {}
         for c in commits:
             sub = f"{name}@{c.short}"
-            path, origins[sub] = prepare(sub, folder, deadline, rubric, work, commit=c)
+            path, origin = prepare(sub, folder, deadline, rubric, work, commit=c)
+            key = _graded_content(path, origin)
+            if key in seen:  # only unused files changed: the same grade as before
+                shutil.rmtree(path, ignore_errors=True)
+                names.append((sub, c, seen[key]))
+                continue
+            seen[key] = sub
+            origins[sub] = origin
             ready.append((sub, path))
-            names.append((sub, c))
+            names.append((sub, c, sub))
         plan[name] = {"commits": names, "total": total}
     return ready, origins, plan
+
+
+def _graded_content(folder: Path, origin: Origin) -> str:
+    """A digest of what grading the folder reads: its files but the unused ones (and the
+    origin's findings), so that two commits that differ only there are graded once."""
+    h = hashlib.sha256(repr([(f.code, f.message.split(": ", 1)[-1])
+                             for f in origin.findings]).encode())
+    unused = set(origin.info.get("unused", []))
+    if folder.is_dir():
+        for p in sorted(folder.rglob("*")):
+            rel = p.relative_to(folder).as_posix()
+            if p.is_file() and rel not in unused:
+                h.update(rel.encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()
 
 
 def timeline(plan: dict[str, Any], results: dict[str, SubmissionResult],
@@ -244,11 +269,12 @@ def timeline(plan: dict[str, Any], results: dict[str, SubmissionResult],
     rows = []
     events = []
     last: dict[str, str] = {}
-    for sub, c in plan["commits"]:
-        res = results.get(sub)
+    for sub, c, graded_as in plan["commits"]:
+        res = results.get(graded_as)
         status = {i.id: i.status for i in res.items} if res else {}
         rows.append({"sha": c.sha, "committed": c.committed, "subject": c.subject,
-                     "score": res.score if res else 0.0, "status": status})
+                     "score": res.score if res else 0.0, "status": status,
+                     **({"same_as": graded_as.rpartition("@")[2]} if graded_as != sub else {})})
         for item in ids:
             now, before = status.get(item), last.get(item)
             when = f"{c.short} ({c.committed}: {c.subject})"
