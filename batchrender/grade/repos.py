@@ -26,12 +26,13 @@ here only reads (``rev-list``, ``ls-tree``, ``cat-file``).
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import subprocess
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from datetime import UTC, datetime, timedelta
+from datetime import datetime, timedelta
 from pathlib import Path
 
 MAX_ENTRIES = 50_000  #: entries in a commit's tree (files, links, submodules)
@@ -118,7 +119,7 @@ def _env() -> dict[str, str]:
            "HOME": "/nonexistent", "GIT_CONFIG_NOSYSTEM": "1", "GIT_CONFIG_GLOBAL": "/dev/null",
            "GIT_NO_REPLACE_OBJECTS": "1", "GIT_TERMINAL_PROMPT": "0", "GIT_PAGER": "cat",
            "PAGER": "cat", "GIT_ATTR_NOSYSTEM": "1", "GIT_OPTIONAL_LOCKS": "0",
-           "GIT_PROTOCOL_FROM_USER": "0"}
+           "GIT_PROTOCOL_FROM_USER": "0", "GIT_NO_LAZY_FETCH": "1"}
     return env
 
 
@@ -396,5 +397,6 @@ def _cat(repo: Repo, want: list[tuple[str, str, int]]) -> dict[str, bytes]:
 
 
 def _git_date(when: datetime) -> str:
-    """The deadline as git reads a date without guessing: UTC, with its offset."""
-    return when.astimezone(UTC).strftime("%Y-%m-%d %H:%M:%S +0000")
+    """The deadline as git reads a date without guessing: ``@`` and the Unix time, in whole
+    seconds (git's dates have no fractions; a written date past 2099 it would misread)."""
+    return f"@{math.floor(when.timestamp())}"
