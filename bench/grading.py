@@ -1,6 +1,7 @@
 """Grading time: per submission, and for a class of 100 on this machine.
 
     python -m bench.grading [--copies 100] [--workers 1 2] [--time-limit 10] [--class DIR]
+                            [--repos]
 
 The class is a synthetic one (default tests/submissions: correct, model_normals, leak,
 aspect43, broken, secret, endless; tests/submissions_styles: shaders in the styles students
@@ -13,6 +14,11 @@ Printed: one table per worker count — per kind of submission the mean start-up
 and total seconds and the worker's peak address space / resident set (MiB, what the
 rubric's memory limit must leave room for) — and the class's wall-clock time, all in one
 run so the worker counts compare on the same machine state. Not a test: numbers vary.
+
+``--repos``: the same class also as git repositories (each submission one commit, a later
+commit after the deadline breaking its Phong), graded with ``--at`` (the commit read from
+git, extracted under the output, then graded) right after the folders, per worker count:
+the ratio of the two wall-clock times is what reading the class from git costs.
 """
 
 from __future__ import annotations
@@ -22,12 +28,15 @@ import json
 import os
 import shutil
 import statistics
+import subprocess
 import tempfile
 import time
+from datetime import UTC, datetime
 from pathlib import Path
 
-from batchrender.grade.rubric import default_rubric_path, load_rubric, with_limits
+from batchrender.grade.rubric import Rubric, default_rubric_path, load_rubric, with_limits
 from batchrender.grade.runner import discover, grade_class
+from batchrender.grade.trees import at_deadline, remove_trees
 from bench.support.workload import ROOT
 
 CLASS = ROOT / "tests" / "submissions"
@@ -53,12 +62,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="the rubric's wall-clock limit per submission, s (default 10)")
     ap.add_argument("--class", dest="klass", type=Path, default=CLASS,
                     help="the class to cycle (default tests/submissions)")
+    ap.add_argument("--repos", action="store_true",
+                    help="also grade the class as git repositories at a deadline (--at)")
     args = ap.parse_args(argv)
     rubric = with_limits(load_rubric(default_rubric_path()), seconds=args.time_limit)
     print(f"{os.cpu_count()} cores; {args.copies} submissions (the class "
           f"{args.klass.name} cycled); "
           f"time limit {args.time_limit:g} s")
     summary = []
+    ratios: list[tuple[int, float, float, bool]] = []
     with tempfile.TemporaryDirectory(prefix="bench-grading-") as tmp:
         subs = Path(tmp) / "base" / "class"
         make_class(subs, args.copies, args.klass)
@@ -86,11 +98,59 @@ def main(argv: list[str] | None = None) -> int:
                       f"{ts[0].outcome}")  # type: ignore[attr-defined]
             scores = json.loads((out / results[0].student / "report.json").read_text())
             summary.append((workers, wall, wall / len(results), scores["max"]))
+            if args.repos:
+                repos_wall, same = _grade_repos(subs, Path(tmp) / f"repos{workers}", rubric,
+                                                workers, out)
+                ratios.append((workers, wall, repos_wall, same))
     print("\nworkers  wall s  s/submission  vs 1 worker")
     base = summary[0][1]
     for workers, wall, per, _ in summary:
         print(f"{workers:>7} {wall:>7.1f} {per:>13.2f} {base / wall:>11.2f}×")
+    if ratios:
+        print("\nworkers  folders s  repos (--at) s  repos / folders  same scores")
+        for workers, folders, at, same in ratios:
+            print(f"{workers:>7} {folders:>10.1f} {at:>14.1f} {at / folders:>16.2f}  {same}")
     return 0
+
+
+def _grade_repos(subs: Path, base: Path, rubric: Rubric, workers: int, folders_out: Path
+                 ) -> tuple[float, bool]:
+    """The class as repositories (made once, outside the timing), graded at the deadline:
+    the wall-clock seconds from reading git to the class page, and whether every student's
+    score equals the folders' run."""
+    klass = base / "class"
+    if not klass.exists():
+        for folder in sorted(p for p in subs.iterdir() if p.is_dir()):
+            _repo_of(folder, klass / folder.name)
+    out = base / "out"
+    deadline = datetime(2024, 11, 5, 23, 59, tzinfo=UTC)
+    t0 = time.perf_counter()
+    ready, origins = at_deadline(discover(klass), deadline, rubric, out)
+    results, _ = grade_class(ready, rubric, out, workers=workers, origins=origins)
+    remove_trees(out)
+    wall = time.perf_counter() - t0
+    same = all(json.loads((out / r.student / "report.json").read_text())["score"]
+               == json.loads((folders_out / r.student / "report.json").read_text())["score"]
+               for r in results)
+    return wall, same
+
+
+def _repo_of(folder: Path, repo: Path) -> None:
+    env = {"PATH": os.environ["PATH"], "HOME": str(repo.parent), "GIT_CONFIG_NOSYSTEM": "1",
+           "GIT_CONFIG_GLOBAL": "/dev/null", "GIT_AUTHOR_NAME": "s", "GIT_AUTHOR_EMAIL": "s@x",
+           "GIT_COMMITTER_NAME": "s", "GIT_COMMITTER_EMAIL": "s@x"}
+
+    def git(*a: str, date: str) -> None:
+        subprocess.run(["git", *a], cwd=repo, check=True, capture_output=True,
+                       env={**env, "GIT_AUTHOR_DATE": date, "GIT_COMMITTER_DATE": date})
+
+    shutil.copytree(folder, repo)
+    git("init", "-q", "-b", "main", date="2024-11-01T10:00:00Z")
+    git("add", "-A", date="2024-11-01T10:00:00Z")
+    git("commit", "-qm", "submission", date="2024-11-05T20:00:00Z")
+    for p in repo.glob("*.frag"):
+        p.write_text("// after the deadline\n")
+    git("commit", "-qam", "late", date="2024-11-06T08:00:00Z")
 
 
 if __name__ == "__main__":

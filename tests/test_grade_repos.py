@@ -179,6 +179,18 @@ def test_limits_name_what_is_over(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     assert "shaders/phong.frag" in tree.skipped_large and "src/App.cpp" in tree.files
 
 
+def test_a_git_that_does_not_finish_is_stopped(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """A command that never ends (here a stand-in sleeping far past the limit) is killed at
+    the limit, and says so."""
+    repo = repos.open_repo(_student(tmp_path / "nia"))
+    monkeypatch.setattr(repos, "GIT_SECONDS", 0.2)
+    monkeypatch.setattr(repos, "_argv", lambda _repo, _args: ["sleep", "30"])
+    with pytest.raises(repos.RepoError, match=r"took longer than 0\.2 s") as e:
+        repos.commit_at(repo, DEADLINE)
+    assert e.value.kind == "repo_limit"
+
+
 def test_nothing_in_the_repository_is_written_run_or_followed(tmp_path: Path,
                                                              rubric: Rubric) -> None:
     """A hook, an fsmonitor command in the repository's own config, a link out of the tree

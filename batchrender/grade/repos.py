@@ -30,6 +30,8 @@ import math
 import os
 import re
 import subprocess
+import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from datetime import datetime, timedelta
@@ -124,7 +126,8 @@ def _env() -> dict[str, str]:
 
 
 def _argv(repo: Repo, args: list[str]) -> list[str]:
-    return ["git", "-c", f"safe.directory={repo.git_dir}", "-c", "core.fsmonitor=",
+    return ["git", "-c", f"safe.directory={repo.git_dir}", "-c", f"safe.directory={repo.folder}",
+            "-c", "core.fsmonitor=",
             "-c", "protocol.allow=never", "-c", "core.hooksPath=/dev/null",
             "-c", "core.untrackedCache=false", "-c", "gc.auto=0", "-c", "maintenance.auto=0",
             "--no-replace-objects", f"--git-dir={repo.git_dir}", *args]
@@ -132,31 +135,41 @@ def _argv(repo: Repo, args: list[str]) -> list[str]:
 
 def _git(repo: Repo, args: list[str], *, check: bool = True,
          limit: int = MAX_OUTPUT) -> bytes:
-    """One read-only git command's output (at most ``limit`` bytes, else ``repo_limit``)."""
-    try:
-        proc = subprocess.Popen(_argv(repo, args), stdin=subprocess.DEVNULL,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env(),
-                                cwd="/", start_new_session=True)
-    except OSError as e:
-        raise RepoError("repo_error", f"cannot run git: {e.strerror or e}") from None
-    assert proc.stdout is not None and proc.stderr is not None
-    try:
-        out = proc.stdout.read(limit + 1)
-        if len(out) > limit:
+    """One read-only git command's output (at most ``limit`` bytes, else ``repo_limit``),
+    killed after :data:`GIT_SECONDS`; its errors go to a file (a pipe could fill and stall
+    it)."""
+    with tempfile.TemporaryFile() as errors:
+        try:
+            proc = subprocess.Popen(_argv(repo, args), stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.PIPE, stderr=errors, env=_env(),
+                                    cwd="/", start_new_session=True)
+        except OSError as e:
+            raise RepoError("repo_error", f"cannot run git: {e.strerror or e}") from None
+        assert proc.stdout is not None
+        fired = threading.Event()
+
+        def stop() -> None:
+            fired.set()
             proc.kill()
-            raise RepoError("repo_limit", f"git {args[0]}: more than {limit} bytes of output")
-        err = proc.stderr.read(64 * 1024)
-        code = proc.wait(GIT_SECONDS)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        raise RepoError("repo_limit", f"git {args[0]} took longer than {GIT_SECONDS:g} s"
-                        ) from None
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        proc.wait()
-        proc.stdout.close()
-        proc.stderr.close()
+
+        watchdog = threading.Timer(GIT_SECONDS, stop)
+        watchdog.start()
+        try:
+            out = proc.stdout.read(limit + 1)
+            if len(out) > limit:
+                raise RepoError("repo_limit", f"git {args[0]}: more than {limit} bytes of "
+                                "output")
+            code = proc.wait()
+        finally:
+            watchdog.cancel()
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+            proc.stdout.close()
+        if fired.is_set():
+            raise RepoError("repo_limit", f"git {args[0]} took longer than {GIT_SECONDS:g} s")
+        errors.seek(0)
+        err = errors.read(64 * 1024)
     if code != 0 and check:
         first = err.decode(errors="replace").strip().splitlines()
         raise RepoError("repo_error", f"git {args[0]} failed: "
@@ -372,6 +385,8 @@ def _cat(repo: Repo, want: list[tuple[str, str, int]]) -> dict[str, bytes]:
                             cwd="/", start_new_session=True)
     assert proc.stdin is not None and proc.stdout is not None
     files: dict[str, bytes] = {}
+    watchdog = threading.Timer(GIT_SECONDS, proc.kill)
+    watchdog.start()
     try:
         for path, sha, size in want:
             proc.stdin.write(sha.encode() + b"\n")
@@ -389,6 +404,7 @@ def _cat(repo: Repo, want: list[tuple[str, str, int]]) -> dict[str, bytes]:
         raise RepoError("repo_error", "git cat-file stopped answering (a corrupt "
                         "repository?)") from None
     finally:
+        watchdog.cancel()
         proc.stdin.close()
         proc.kill()
         proc.wait()
