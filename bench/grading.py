@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -34,6 +35,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from batchrender.grade.files import SHADER_EXTENSIONS
 from batchrender.grade.rubric import Rubric, default_rubric_path, load_rubric, with_limits
 from batchrender.grade.runner import discover, grade_class
 from batchrender.grade.trees import at_deadline, remove_trees
@@ -99,9 +101,13 @@ def main(argv: list[str] | None = None) -> int:
             scores = json.loads((out / results[0].student / "report.json").read_text())
             summary.append((workers, wall, wall / len(results), scores["max"]))
             if args.repos:
+                parent = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024
                 repos_wall, same = _grade_repos(subs, Path(tmp) / f"repos{workers}", rubric,
                                                 workers, out)
                 ratios.append((workers, wall, repos_wall, same))
+                print(f"the parent's peak RSS: {parent} MiB after the folders, "
+                      f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024} MiB "
+                      "after the repositories")
     print("\nworkers  wall s  s/submission  vs 1 worker")
     base = summary[0][1]
     for workers, wall, per, _ in summary:
@@ -148,9 +154,10 @@ def _repo_of(folder: Path, repo: Path) -> None:
     git("init", "-q", "-b", "main", date="2024-11-01T10:00:00Z")
     git("add", "-A", date="2024-11-01T10:00:00Z")
     git("commit", "-qm", "submission", date="2024-11-05T20:00:00Z")
-    for p in repo.glob("*.frag"):
-        p.write_text("// after the deadline\n")
-    git("commit", "-qam", "late", date="2024-11-06T08:00:00Z")
+    for p in repo.rglob("*"):
+        if p.suffix.lower() in SHADER_EXTENSIONS and ".git" not in p.parts:
+            p.write_text("// after the deadline\n")
+    git("commit", "-q", "--allow-empty", "-am", "late", date="2024-11-06T08:00:00Z")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from batchrender.grade.rubric import Rubric, default_rubric_path, load_rubric
 
 pytestmark = pytest.mark.skipif(not HAS_GIT, reason="git is not installed")
 CET = timezone(timedelta(hours=1))
+BEFORE_DEADLINE = "2024-11-05T20:00:00+01:00"
 DEADLINE = datetime(2024, 11, 5, 23, 59, tzinfo=CET)
 CPP = ('auto p = std::make_shared<ShaderProgram>("../shaders/lit.vert", '
        '"../shaders/phong.frag");\n')
@@ -319,3 +320,18 @@ def test_history_grades_each_shader_commit_once_and_tells_when_checks_broke(
     assert [c.subject for _, c, _ in plan["mia"]["commits"]] == ["stale", "fix phong"]
     t = trees.timeline(plan["mia"], {}, rubric)
     assert t["note"] == "the newest 2 of 4 commits that changed a shader"
+
+
+def test_shaders_without_a_role_are_one_finding(tmp_path: Path, rubric: Rubric) -> None:
+    """Abbreviated names (``_ph``, ``_blph``) the C++ pairs: the pairs are listed, the
+    student is told how to name the files, and no worker is started for nothing."""
+    path = tmp_path / "ola"
+    lit, frag = course_shaders("")["lit.vert"], course_shaders("")["phong.frag"]
+    commit(path, {"deep/er/than/three/vs_ph.glsl": lit, "deep/er/than/three/fs_blph.glsl": frag,
+                  "deep/Scene.cpp": 'new Shader("er/than/three/vs_ph.glsl", '
+                                    '"er/than/three/fs_blph.glsl");\n'}, "cv", BEFORE_DEADLINE)
+    _, origin = trees.prepare("ola", path, DEADLINE, rubric, tmp_path / "out")
+    assert not origin.gradable and [f.code for f in origin.findings] == ["no_role"]
+    message = origin.findings[0].message
+    assert "deep/Scene.cpp:1: vs_ph.glsl + fs_blph.glsl (no role)" in message
+    assert "name each fragment shader" in message

@@ -177,6 +177,8 @@ def test_the_commit_graded_is_named_on_the_page_and_in_the_summary(graded: dict[
     assert rows["ana"]["authored"] == ""  # the same as the committer's: not repeated
     assert rows["gus"]["message"] == "simplify specular"
     assert rows["cem"]["commit"] == "" and "no_commit" in rows["cem"]["findings"]
+    klass = (out / "index.html").read_text()
+    assert f"<code>{rows['ana']['commit'][:10]}</code> {BEFORE}" in klass
     page = (out / "ana" / "index.html").read_text()
     assert "the last at or before the deadline 2024-11-05T23:59:00+01:00" in page
     assert "src/Scene.cpp:3" in page and "<q>cviko 6</q>" in page

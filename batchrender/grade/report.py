@@ -177,9 +177,12 @@ def _e(x: object) -> str:
 
 
 def class_page(results: Sequence[SubmissionResult], rubric: Rubric, rubric_name: str) -> str:
-    heads = ["", "student", "score"] + [i.id for i in rubric.items] + ["findings"]
+    commits = any(r.origin is not None for r in results)  # graded from repositories
+    heads = ["", "student", "score"] + [i.id for i in rubric.items] + ["findings"] + (
+        ["commit"] if commits else [])
     titles = ["thumbnail", "student folder", f"of {rubric.max_points:g} points"] + [
-        f"{i.title} ({i.points:g} points)" for i in rubric.items] + ["finding codes"]
+        f"{i.title} ({i.points:g} points)" for i in rubric.items] + ["finding codes"] + (
+        ["the commit graded: the last at or before the deadline"] if commits else [])
     rows = []
     for r in results:
         by = {i.id: i for i in r.items}
@@ -200,6 +203,10 @@ def class_page(results: Sequence[SubmissionResult], rubric: Rubric, rubric_name:
                          f'title="{_e(tip)}">{mark} {it.score:g}</td>')
         codes = " ".join(dict.fromkeys(f.code for f in r.all_findings()))
         cells.append(f'<td class="codes" data-sort="{_e(codes)}">{_e(codes)}</td>')
+        if commits:
+            sha, when, _, subject = _commit_cells(r.origin)
+            cells.append(f'<td data-sort="{_e(when)}" title="{_e(subject)}"><code>'
+                         f"{_e(sha[:10])}</code> {_e(when)}</td>")
         rows.append("<tr>" + "".join(cells) + "</tr>")
     head = "".join(f'<th title="{_e(t)}">{_e(h)}</th>' for h, t in zip(heads, titles,
                                                                        strict=True))

@@ -102,6 +102,9 @@ def choose_programs(shaders: dict[str, files.ShaderFile], found: pairing.CppPair
         pool = [f for rel, f in sorted(shaders.items())
                 if (not found.named or rel in found.named) and rel not in dedicated]
         by_name = files.pair(pool, rubric)
+        if not by_name.programs and not chosen:  # what the C++ names is not there: all
+            by_name = files.pair([f for rel, f in sorted(shaders.items())
+                                  if rel not in dedicated], rubric)
         for role, (v, f) in by_name.programs.items():
             if role not in chosen:
                 chosen[role] = _Choice(role, v, f, "file names")
@@ -193,6 +196,13 @@ def prepare(name: str, folder: Path, deadline: datetime, rubric: Rubric, work: P
                  "programs": [{"role": c.role, "vertex": c.vertex, "fragment": c.fragment,
                                "from": c.source} for c in chosen],
                  "cpp_pairs": described, "unused": unused})
+    if not chosen and shaders:  # shaders, but none whose role can be told: say so here
+        listed = ", ".join(sorted(shaders)[:8]) + (" …" if len(shaders) > 8 else "")
+        pairs = f" (the C++ pairs {'; '.join(described[:4])})" if described else ""
+        findings.append(Finding("no_role", None, f"{folder.name}: no program whose role can "
+                                f"be told among {listed}{pairs}: {files.naming_hint(rubric)}",
+                                {"files": sorted(shaders)[:100], "pairs": described[:100]}))
+        return dest, Origin(info, findings, False)
     _write(dest, keep)
     if chosen:
         write_json(dest / scene, files.rubric_scene(
