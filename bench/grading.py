@@ -132,9 +132,12 @@ def _grade_repos(subs: Path, base: Path, rubric: Rubric, workers: int, folders_o
     deadline = datetime(2024, 11, 5, 23, 59, tzinfo=UTC)
     t0 = time.perf_counter()
     ready, origins = at_deadline(discover(klass), deadline, rubric, out)
+    extract = time.perf_counter() - t0
     results, _ = grade_class(ready, rubric, out, workers=workers, origins=origins)
     remove_trees(out)
     wall = time.perf_counter() - t0
+    print(f"reading the {len(ready)} repositories at the deadline (git, pairing, extraction):"
+          f" {extract:.2f} s of the {wall:.1f} s")
     same = all(json.loads((out / r.student / "report.json").read_text())["score"]
                == json.loads((folders_out / r.student / "report.json").read_text())["score"]
                for r in results)

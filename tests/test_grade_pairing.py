@@ -94,6 +94,16 @@ def test_each_style_gives_the_pairs_a_teacher_reads(style: str) -> None:
     assert _pairs({"App/Scene.cpp": text}) == expected
 
 
+def test_names_from_a_header_used_in_a_file_without_any_path() -> None:
+    cpp = {"App/Shaders.h": 'constexpr const char* LIT_VS = "res/shaders/lit.vert";\n'
+                            'constexpr const char* PHONG_FS = "res/shaders/phong.frag";\n',
+           "App/Scene.cpp": '#include "Shaders.h"\n'
+                            "void Scene::init() {\n"
+                            "    Shader* v = new Shader(); v->load(GL_VERTEX_SHADER, LIT_VS);\n"
+                            "    programs.add(new ShaderProgram(LIT_VS, PHONG_FS));\n}\n"}
+    assert _pairs(cpp) == [("lit.vert", "phong.frag", "App/Scene.cpp:4")]
+
+
 def test_same_names_in_two_folders_are_told_apart_by_the_stage() -> None:
     stages = {"Shaders/Vertex/Phong.glsl": "vertex", "Shaders/Fragment/Phong.glsl": "fragment"}
     cpp = ('p = loadShader(Assets::Vertex + "Phong.glsl", Assets::Fragment + "Phong.glsl");\n'

@@ -48,7 +48,7 @@ _TOKEN = re.compile(
     r"|(?P<line>//[^\n]*)"
     r"|(?P<block>/\*.*?\*/)", re.S)
 _WORD = re.compile(r"[A-Za-z_]\w*")
-_BIND = re.compile(r"([A-Za-z_]\w*)\s*(?:\[[^\]]*\])?\s*=(?!=)")
+_BIND = re.compile(r"([A-Za-z_]\w*)\s*(?:\[[^\]\n]{0,80}\])?\s*=(?!=)")
 _STAGE_HINT = {"vertex": re.compile(r"\bGL_VERTEX_SHADER\b"),
                "fragment": re.compile(r"\bGL_FRAGMENT_SHADER\b")}
 _SOURCE = re.compile(r"#\s*version\b|\bgl_Position\b|\bgl_FragColor\b")
@@ -214,12 +214,15 @@ def find_pairs(cpp: Mapping[str, str], stages: Mapping[str, str]) -> CppPairing:
     ``vertex``, ``fragment`` or ``both``); see the module docstring."""
     res = _Resolver(stages)
     result = CppPairing(cpp_files=len(cpp))
-    names = [PurePosixPath(p).name.lower() for p in stages]
+    # a literal naming a shader file ends with its extension; plain substring scans first
+    ends = {PurePosixPath(p).suffix.lower() + '"' for p in stages}
     parsed: dict[str, list[_Stmt]] = {}
     for path in sorted(cpp):
         text = cpp[path][:MAX_CPP_CHARS]
         low = text.lower()
-        if not any(n in low for n in names) and "version" not in low and "gl_" not in low:
+        source = any(w in text for w in ("version", "gl_Position", "gl_FragColor")) \
+            and _SOURCE.search(text)
+        if not source and not any(e in low for e in ends):
             continue  # names no shader file and holds none: a library's header
         stmts, inline = _statements(path, text)
         parsed[path] = stmts
@@ -227,28 +230,20 @@ def find_pairs(cpp: Mapping[str, str], stages: Mapping[str, str]) -> CppPairing:
     # the literals' files, then the names bound to one
     local: dict[str, dict[str, str | None]] = {}
     everywhere: dict[str, str | None] = {}
-    for path, stmts in parsed.items():
-        binds: dict[str, str | None] = {}
-        for st in stmts:
-            spans = _groups(st.code)
-            for body, _line, off in st.lits:
-                group = _innermost(spans, off, len(st.code))
-                hint = _hint(st.code[group[0]:group[1]]) or _hint(st.code)
-                f = res.resolve(body, path, hint)
-                if f:
-                    st.refs.append((off, f))
-            result.named.update(f for _, f in st.refs)
-            bind = _BIND.search(st.code)
-            if len(st.refs) == 1 and bind and bind.start() < st.refs[0][0]:
-                name = bind.group(1)
-                for table in (binds, everywhere):
-                    table[name] = st.refs[0][1] if table.get(name, st.refs[0][1]) == \
-                        st.refs[0][1] else None
-        local[path] = binds
+    _bind_names(parsed, res, result, local, everywhere)
+    used = _any_word([k for k, v in everywhere.items() if v])
+    if used is not None:  # files that only use a header's names (PHONG_FRAGMENT_SHADER)
+        more = {p: _statements(p, cpp[p][:MAX_CPP_CHARS])[0] for p in sorted(cpp)
+                if p not in parsed and used.search(cpp[p][:MAX_CPP_CHARS])}
+        _bind_names(more, res, result, local, everywhere)
+        parsed.update(more)
     for path, stmts in parsed.items():
         known = {**everywhere, **local[path]}
         bound_names = {k: v for k, v in known.items() if v}
+        any_bound = _any_word(sorted(bound_names))  # one scan per statement: most have none
         for st in stmts:
+            if any_bound is None or not any_bound.search(st.code):
+                continue
             bind = _BIND.search(st.code)
             for m in _WORD.finditer(st.code):
                 w = m.group(0)
@@ -264,6 +259,37 @@ def find_pairs(cpp: Mapping[str, str], stages: Mapping[str, str]) -> CppPairing:
             unique.append(p)
     result.pairs = unique
     return result
+
+
+def _any_word(words: list[str]) -> re.Pattern[str] | None:
+    return re.compile(r"\b(?:" + "|".join(map(re.escape, words)) + r")\b") if words else None
+
+
+def _bind_names(parsed: dict[str, list[_Stmt]], res: _Resolver, result: CppPairing,
+                local: dict[str, dict[str, str | None]],
+                everywhere: dict[str, str | None]) -> None:
+    """Each statement's references by literal; the names bound to one file (a name bound to
+    two is forgotten: None), per file and in all."""
+    for path, stmts in parsed.items():
+        binds: dict[str, str | None] = {}
+        for st in stmts:
+            if not st.lits:
+                continue
+            spans = _groups(st.code)
+            for body, _line, off in st.lits:
+                group = _innermost(spans, off, len(st.code))
+                hint = _hint(st.code[group[0]:group[1]]) or _hint(st.code)
+                f = res.resolve(body, path, hint)
+                if f:
+                    st.refs.append((off, f))
+            result.named.update(f for _, f in st.refs)
+            bind = _BIND.search(st.code, 0, st.refs[0][0]) if len(st.refs) == 1 else None
+            if bind:
+                name = bind.group(1)
+                for table in (binds, everywhere):
+                    table[name] = st.refs[0][1] if table.get(name, st.refs[0][1]) == \
+                        st.refs[0][1] else None
+        local[path] = binds
 
 
 def _hint(text: str) -> str | None:
