@@ -238,3 +238,26 @@ def test_nothing_in_the_students_repositories_changed(graded: dict[str, Any]) ->
     shutil.rmtree(graded["out"] / "history")
     assert sorted(p.name for p in graded["out"].iterdir()) == sorted(
         [*VERDICTS, "index.html", "summary.csv", "timing.json"])
+
+
+def test_the_parent_keeps_no_pixels_of_a_graded_student(tmp_path: Path,
+                                                        _gpu_session: Any) -> None:
+    """Once a student's images are on disk the parent holds none of their pixels (a
+    zero-length view would keep every image of the class alive)."""
+    from datetime import datetime, timedelta, timezone
+
+    from batchrender.grade.rubric import default_rubric_path, load_rubric
+    from batchrender.grade.runner import grade_class
+    from batchrender.grade.trees import at_deadline
+
+    klass = tmp_path / "class"
+    commit(klass / "ana", {**course_shaders("res/shaders/"), "src/Scene.cpp": ANA_CPP},
+           "cviko 6", BEFORE)
+    rubric = load_rubric(default_rubric_path())
+    deadline = datetime(2024, 11, 5, 23, 59, tzinfo=timezone(timedelta(hours=1)))
+    out = tmp_path / "out"
+    ready, origins = at_deadline([("ana", klass / "ana")], deadline, rubric, out)
+    results, _ = grade_class(ready, rubric, out, workers=1, origins=origins)
+    images = [v for it in results[0].items for v in it.images.values()]
+    assert images and results[0].score == 10
+    assert all(v.size == 0 and v.base is None for v in images)

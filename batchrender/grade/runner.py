@@ -311,7 +311,7 @@ def _finish(run: _Run, running: dict[Connection, _Run], results: list[Submission
                           outcome, run.memory_used.get("VmPeak"), run.memory_used.get("VmHWM")))
     report.write_submission(out_dir, res, rubric, rubric_name)
     for it in res.items:  # the pixels are on disk now; keep the class's memory small
-        it.images = {k: v[:0] for k, v in it.images.items()}
+        it.images = {k: v[:0].copy() for k, v in it.images.items()}  # a view would keep all
     results.append(res)
     say(f"[{len(results)}/{total}] {res.student}: {res.score:g}/{res.max_points:g}"
         + (f" ({outcome})" if outcome != "graded" else "")
