@@ -335,3 +335,39 @@ def test_shaders_without_a_role_are_one_finding(tmp_path: Path, rubric: Rubric) 
     message = origin.findings[0].message
     assert "deep/Scene.cpp:1: vs_ph.glsl + fs_blph.glsl (no role)" in message
     assert "name each fragment shader" in message
+
+
+# ---- the command -------------------------------------------------------------------------------
+def test_the_command_reads_the_deadline_and_exits_by_what_happened(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+        ) -> None:
+    """No worker is needed for a class whose repositories cannot be graded: the exit code
+    and the summary come from the parent alone."""
+    import importlib.util
+
+    from batchrender import cli
+
+    if importlib.util.find_spec("flip_evaluator") is None:
+        pytest.skip("batchrender grade needs flip-evaluator")
+    klass = tmp_path / "class"
+    _student(klass / "pia")
+    out = tmp_path / "out"
+    assert cli.main(["grade", str(klass), "--at", "soon", "--out", str(out)]) == 2
+    assert "--at: expected a date and time" in capsys.readouterr().err
+    assert cli.main(["grade", str(klass), "--history", "--out", str(out)]) == 2
+    assert "--history needs --at" in capsys.readouterr().err
+    # no commit before the deadline: a finding, not a failure of the run
+    assert cli.main(["grade", str(klass), "--at", "2024-01-01 00:00Z", "-q",
+                     "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "deadline: 2024-01-01 00:00:00+00:00 UTC+00:00" in said and "local" not in said
+    report = json.loads((out / "pia" / "report.json").read_text())
+    assert [f["code"] for f in report["findings"]] == ["no_commit"]
+    assert {i["status"] for i in report["items"]} == {"not_run"}
+    # over a limit: exit 1, like a submission that hit the time limit
+    monkeypatch.setattr(repos, "MAX_ENTRIES", 2)
+    assert cli.main(["grade", str(klass), "--at", "2024-11-05 23:59", "-q",
+                     "--out", str(out)]) == 1
+    said = capsys.readouterr().out
+    assert "(the local zone: give an offset" in said
+    assert not (out / trees.TREES_DIR).exists()

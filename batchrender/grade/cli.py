@@ -1,8 +1,9 @@
 """``batchrender grade SUBMISSIONS_DIR [--rubric RUBRIC] [--out out/grades]``.
 
 Exit codes: 0 every submission was graded (whatever its score); 1 some submission hit a
-limit, crashed or met a grader error (it is still reported, the rest are graded); 2 usage
-error: no such folder, an invalid rubric, or no OpenGL context.
+limit (a repository's too), crashed or met a grader error (it is still reported, the rest
+are graded); 2 usage error: no such folder, an invalid rubric, a deadline that cannot be
+read, or no OpenGL context.
 """
 
 from __future__ import annotations
@@ -116,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
             from .trees import remove_trees
 
             remove_trees(args.out)
-    bad = [t for t in timings if t.outcome != "graded"]
+    bad = [t.student for t in timings if t.outcome != "graded"] + [
+        r.student for r in results if any(f.code == "repo_limit" for f in r.findings)]
     print(f"graded {len(results)} submissions; {len(bad)} hit a limit or failed; "
           + (f"{unseen}; " if unseen else "")
           + f"summary: {args.out / 'summary.csv'}, page: {args.out / 'index.html'}")
