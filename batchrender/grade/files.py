@@ -213,7 +213,8 @@ def names_role(rels: list[str], words: str, rubric: Rubric) -> tuple[str | None,
     """The role the first of the files' names gives (their stems; :func:`role_of`), else
     the one ``words`` (what the C++ calls the program: ``phongShader``) name outright — a
     role's own name, not a word that describes one (``basicTexture`` is no constant) — and
-    the index of what gave it (``len(rels)`` for ``words``)."""
+    how sure that is (lower is surer: a name before a hint, the first file before the
+    next, the files before ``words``)."""
     tiers = role_tiers(rubric)
     for k, rel in enumerate(rels):
         low = _squash(_stem(rel))

@@ -179,7 +179,7 @@ def _ungradable(name: str, folder: Path, origin: Origin, rubric: Rubric) -> Subm
     codes = ", ".join(dict.fromkeys(f.code for f in origin.findings)) or "nothing to grade"
     for item in rubric.items:
         res.items.append(ItemResult(item.id, item.title, item.points, "not_run",
-                                    reason=f"the submission could not be read ({codes})"))
+                                    reason=f"nothing to grade ({codes})"))
     return res
 
 
