@@ -41,6 +41,7 @@ MAX_ENTRIES = 50_000  #: entries in a commit's tree (files, links, submodules)
 MAX_DEPTH = 16  #: folder levels of a path in the tree
 MAX_BYTES = 64 * 1024 * 1024  #: bytes of blobs read from one tree
 MAX_FILE_BYTES = 1024 * 1024  #: one file; larger ones are skipped (and named)
+MAX_FILES = 10_000  #: wanted files read from one tree (a project carries its libraries' headers)
 MAX_OUTPUT = 16 * 1024 * 1024  #: bytes of one git command's output (ls-tree of a huge tree)
 GIT_SECONDS = 120.0  #: one git command's wall-clock limit
 MAX_MESSAGE = 2000  #: characters of a commit message kept
@@ -334,7 +335,7 @@ def _entries(out: bytes) -> Iterator[tuple[str, str, str, int | None, str]]:
 
 
 def read_tree(repo: Repo, commit: str, wanted: Callable[[str], bool], *,
-              max_files: int = 2000) -> TreeFiles:
+              max_files: int = MAX_FILES) -> TreeFiles:
     """The blobs of ``commit``'s tree whose path ``wanted`` accepts (see the module
     docstring for the bounds; over one: :class:`RepoError` ``repo_limit``)."""
     out = _git(repo, ["ls-tree", "-r", "-z", "-l", "--full-tree", commit])
