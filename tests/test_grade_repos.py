@@ -356,6 +356,10 @@ def test_the_command_reads_the_deadline_and_exits_by_what_happened(
     assert "--at: expected a date and time" in capsys.readouterr().err
     assert cli.main(["grade", str(klass), "--history", "--out", str(out)]) == 2
     assert "--history needs --at" in capsys.readouterr().err
+    inside = klass / "pia" / "grades"
+    assert cli.main(["grade", str(klass), "--at", "2024-11-05 23:59Z", "--out",
+                     str(inside)]) == 2
+    assert "is inside" in capsys.readouterr().err and not inside.exists()
     # no commit before the deadline: a finding, not a failure of the run
     assert cli.main(["grade", str(klass), "--at", "2024-01-01 00:00Z", "-q",
                      "--out", str(out)]) == 0

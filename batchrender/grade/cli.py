@@ -99,6 +99,11 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as e:
             print(f"batchrender grade: {e}", file=sys.stderr)
             return EXIT_USAGE
+        if args.out.resolve().is_relative_to(args.submissions.resolve()):
+            print(f"batchrender grade: --out {args.out} is inside {args.submissions}: the "
+                  "students' repositories are only read, so the output goes elsewhere",
+                  file=sys.stderr)
+            return EXIT_USAGE
         print(f"deadline: {deadline.isoformat(sep=' ')} {zone_name(deadline)}"
               + (" (the local zone: give an offset, +01:00, for another)" if local else ""),
               flush=True)
