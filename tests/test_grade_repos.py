@@ -149,6 +149,14 @@ def test_corrupt_and_outward_pointing_repositories_are_refused(tmp_path: Path,
         fh.write("[include]\n\tpath = /etc/gitconfig\n")
     with pytest.raises(repos.RepoError, match="includes other files"):
         repos.open_repo(third)
+    fourth = _student(tmp_path / "ida")
+    head = fourth / ".git" / "refs" / "heads" / "main"
+    outside_ref = tmp_path / "outside-ref"
+    outside_ref.write_text(head.read_text())
+    head.unlink()
+    head.symlink_to(outside_ref)
+    with pytest.raises(repos.RepoError, match=r"refs/heads/main is a link"):
+        repos.open_repo(fourth)
     (tmp_path / "plain").mkdir()
     with pytest.raises(repos.RepoError, match="not a git repository"):
         repos.open_repo(tmp_path / "plain")

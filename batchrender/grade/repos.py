@@ -122,7 +122,8 @@ def _env() -> dict[str, str]:
            "HOME": "/nonexistent", "GIT_CONFIG_NOSYSTEM": "1", "GIT_CONFIG_GLOBAL": "/dev/null",
            "GIT_NO_REPLACE_OBJECTS": "1", "GIT_TERMINAL_PROMPT": "0", "GIT_PAGER": "cat",
            "PAGER": "cat", "GIT_ATTR_NOSYSTEM": "1", "GIT_OPTIONAL_LOCKS": "0",
-           "GIT_PROTOCOL_FROM_USER": "0", "GIT_NO_LAZY_FETCH": "1"}
+           "GIT_PROTOCOL_FROM_USER": "0", "GIT_NO_LAZY_FETCH": "1",
+           "GIT_GRAFT_FILE": "/dev/null"}  # no info/grafts rewriting the history
     return env
 
 
@@ -216,6 +217,7 @@ def open_repo(folder: Path) -> Repo:
         if (p.exists() or p.is_symlink()) and (p.is_symlink() or not _inside(p, root)):
             raise RepoError("repo_error", f"{p.relative_to(folder).as_posix()} is a link "
                             "(git would read outside the student's folder)")
+    _no_links(folder, git_dir)
     config = git_dir / "config"
     if config.is_file():
         text = config.read_bytes()[:256 * 1024].decode(errors="replace")
@@ -229,6 +231,26 @@ def open_repo(folder: Path) -> Repo:
     if remote_head.strip():
         repo = Repo(folder, git_dir, "refs/remotes/origin/HEAD", repo.shallow)
     return repo
+
+
+MAX_GIT_ENTRIES = 200_000  #: files under refs/ and objects/ looked at for links
+
+
+def _no_links(folder: Path, git_dir: Path) -> None:
+    """No link among the refs and objects git reads (a ref or a pack that is a link would
+    be read wherever it points)."""
+    seen = 0
+    for sub in ("refs", "objects"):
+        for top, dirs, names in os.walk(git_dir / sub):
+            for name in dirs + names:
+                seen += 1
+                if seen > MAX_GIT_ENTRIES:
+                    raise RepoError("repo_limit", f"more than {MAX_GIT_ENTRIES} files in its "
+                                    "refs and objects (git gc would pack them)")
+                p = Path(top) / name
+                if p.is_symlink():
+                    raise RepoError("repo_error", f"{p.relative_to(folder).as_posix()} is a "
+                                    "link (git would read outside the student's folder)")
 
 
 _SEP = "\x1f"
