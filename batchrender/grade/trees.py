@@ -4,17 +4,15 @@ Per student (:func:`prepare`): the repository's commit at the deadline
 (:mod:`batchrender.grade.repos`), its shader, C++ and scene files read from git and written
 into a fresh folder under the output (``out/.trees/<student>/``; the student's folder is
 only read), and — when the tree has no scene file of the rubric's — the programs the C++
-pairs (:mod:`batchrender.grade.pairing`) in the rubric's own scene, written there as the
-scene file, one body per role: per role, the first pair of the C++ (by file and line) whose
-files' names (else the C++'s name for it) give that role; a role no pair gives falls back to
-the name rules (:func:`batchrender.grade.files.pair`) over the files the C++ names (all of
-them when it names none). What was done goes into the submission's :class:`Origin`: the
-commit, the programs and where each pairing came from, the files the C++ never names.
+pairs (:mod:`batchrender.grade.pairing`; one per role: :func:`choose_programs`) in the
+rubric's own scene, written there as the scene file, one body per role. What was done goes
+into the submission's :class:`Origin`: the commit, the programs and where each pairing came
+from, every pair the C++ makes, the files the C++ never names.
 
-``--history`` (:func:`history`): the same for every first-parent commit up to the deadline
-that changed a shader file (the newest :data:`MAX_HISTORY`), each its own submission —
-graded once per distinct content: a commit that changed only files the C++ never names gets
-the grade of the commit before it.
+``--history`` (:func:`history_of`, :func:`timeline`): the same for every first-parent commit
+up to the deadline that changed a shader file (the newest :data:`MAX_HISTORY`), each its own
+submission — graded once per distinct content: a commit that changed only files the C++
+never names, or put earlier files back, gets that earlier commit's grade.
 """
 
 from __future__ import annotations
