@@ -17,10 +17,13 @@ between two ``;``, comments removed):
 - **A pair**: a statement referring to exactly one vertex and one fragment shader
   (``new Shader("lambert.vert", "phong.frag")``, ``make_shared<ShaderProgram>(…)``,
   ``loadShader(…)``, a ``{ "a.vert", "b.frag" }`` initialiser, a builder's
-  ``->setVertexShader("a.vert")->setFragmentShader("b.frag")``); or a statement referring
-  to one vertex shader alone right before one referring to one fragment shader alone, when
-  the statement after that does not refer to another fragment shader alone (stage by
-  stage: ``s->createShaderFromFile(GL_VERTEX_SHADER, …); s->…(GL_FRAGMENT_SHADER, …);``).
+  ``->setVertexShader("a.vert")->setFragmentShader("b.frag")``); a statement with more
+  (a table of pairs) pairs within each innermost bracket group; or a statement referring
+  to one vertex shader alone followed (statements without a reference skipped, at most four
+  statements on) by one referring to one fragment shader alone, unless the next
+  referring one also names a fragment shader alone or both are ``const`` declarations
+  (whose names pair where they are used) — stage by stage:
+  ``s->createShaderFromFile(GL_VERTEX_SHADER, …); s->…(GL_FRAGMENT_SHADER, …);``.
   A one-file program (``#type`` sections) referred to alone is a pair with itself.
   Each pair is kept with where it was first made (``Scene.cpp:42``) and the statement's own
   words (``phongShader``, ``m_Shaders["phong"]``: what gives a role when the files' names do
