@@ -5,6 +5,7 @@ and nothing in the repository written, run or followed outside it. No GL here.""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
@@ -383,3 +384,13 @@ def test_the_command_reads_the_deadline_and_exits_by_what_happened(
     said = capsys.readouterr().out
     assert "(the local zone: give an offset" in said
     assert not (out / trees.TREES_DIR).exists()
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="giving a repository to another user needs root")
+def test_a_repository_owned_by_someone_else_is_read(tmp_path: Path) -> None:
+    """A teacher reads repositories another account cloned: git's ownership check must not
+    refuse them."""
+    path = _student(tmp_path / "ray")
+    for p in [path, *path.rglob("*")]:
+        os.lchown(p, 12345, 12345)
+    assert repos.commit_at(repos.open_repo(path), DEADLINE).subject == "cviko 6"
