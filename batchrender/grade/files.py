@@ -193,12 +193,40 @@ def shader_files(root: Path, rubric: Rubric) -> list[ShaderFile]:
                 text = read_source(resolve_inside(root, rel))
             except (UnsafePath, ShaderError):
                 continue
-            stage = stage_of(rel, text)
-            if stage is None:
-                continue
-            parent = PurePosixPath(rel).parent.name
-            out.append(ShaderFile(rel, stage, role_of([_stem(rel), parent], rubric)))
+            found = shader_file(rel, text, rubric)
+            if found is not None:
+                out.append(found)
     return sorted(out, key=lambda f: f.rel)
+
+
+def shader_file(rel: str, text: str, rubric: Rubric) -> ShaderFile | None:
+    """The file at ``rel`` holding ``text`` as a shader file (its stage and its name's role),
+    or None when it is not one (:func:`stage_of`)."""
+    stage = stage_of(rel, text)
+    if stage is None:
+        return None
+    parent = PurePosixPath(rel).parent.name
+    return ShaderFile(rel, stage, role_of([_stem(rel), parent], rubric))
+
+
+def names_role(rels: list[str], words: str, rubric: Rubric) -> tuple[str | None, int]:
+    """The role the first of the files' names gives (their stems; :func:`role_of`), else
+    the one ``words`` (what the C++ calls the program: ``phongShader``) name outright — a
+    role's own name, not a word that describes one (``basicTexture`` is no constant) — and
+    how sure that is (lower is surer: a name before a hint, the first file before the
+    next, the files before ``words``)."""
+    tiers = role_tiers(rubric)
+    for k, rel in enumerate(rels):
+        low = _squash(_stem(rel))
+        for t, tier in enumerate(tiers):  # as role_of: names, then hints, per name
+            for role, names in tier:
+                if any(_squash(w) and _squash(w) in low for w in names):
+                    return role, k * len(tiers) + t
+    low = _squash(words)
+    for role, names in tiers[0]:
+        if any(_squash(w) and _squash(w) in low for w in names):
+            return role, len(rels) * len(tiers)
+    return None, len(rels) * len(tiers)
 
 
 # ---- pairing by role ---------------------------------------------------------------------------
