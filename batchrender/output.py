@@ -256,10 +256,12 @@ def finite_json(obj: Any) -> Any:
 def write_json(path: Path, obj: Any) -> None:
     """``obj`` as compact JSON (one line; ``python -m json.tool`` indents it), atomically.
     The C encoder takes it as it is when every value is JSON's already (the usual case);
-    numpy scalars or a non-finite float make it go through :func:`finite_json` first."""
+    numpy scalars, a non-finite float or a name UTF-8 cannot hold (a lone surrogate from
+    undecodable bytes) make it go through :func:`finite_json` first."""
     try:
-        text = json.dumps(obj, ensure_ascii=False, allow_nan=False, separators=(",", ":"))
-    except (TypeError, ValueError):
-        text = json.dumps(finite_json(obj), ensure_ascii=False, allow_nan=False,
-                          separators=(",", ":"))
-    atomic_write(path, (text + "\n").encode())
+        data = (json.dumps(obj, ensure_ascii=False, allow_nan=False, separators=(",", ":"))
+                + "\n").encode()
+    except (TypeError, ValueError):  # UnicodeEncodeError is a ValueError
+        data = (json.dumps(finite_json(obj), ensure_ascii=False, allow_nan=False,
+                           separators=(",", ":")) + "\n").encode()
+    atomic_write(path, data)
