@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from . import stop
 from .executors import Executor, make_executor
 from .meshes import MeshLibrary
 from .outdir import INDEX, REPORT, SCENE_RECORD, frame_png, write_frame_record, write_scene_record
@@ -161,11 +162,13 @@ def run_batch(
     say = progress or (lambda _m: None)
     given = not isinstance(executor, str)
     meshes = MeshLibrary()
+    stop.check()  # a signal held since the start: nothing rendered (the caller reports that)
     # worker processes start first: their imports and contexts overlap with the planning
     ex = executor if not isinstance(executor, str) else make_executor(
         executor, out_dir, png_level=png_level, check=check, jobs=jobs, scheduler=scheduler,
         gpu=gpu, meshes=meshes)
     try:
+        stop.check()
         p = plan(files, sizes, ex.meshes or meshes, shard)
         ex.wait_ready()
     except BaseException:
@@ -187,12 +190,14 @@ def run_batch(
             by_name[fr.scene].frames.append(fr)
         n = len(p.tasks)
         try:
+            stop.check()  # planned: from here a stop reports every frame it did not render
             for i, fr in enumerate(ex.run(p.tasks, p.resolved), start=1):
                 by_name[fr.scene].frames.append(fr)
                 detail = (f"{fr.render_ms:.1f} ms render, {fr.write_ms:.1f} ms write"
                           if fr.status == "ok" else first_line(fr.error or ""))
                 say(f"[{i}/{n}] {'✓' if fr.status == 'ok' else '✗'} {fr.scene} {fr.size}: "
                     f"{detail}")
+                stop.check()
         except KeyboardInterrupt as e:  # report what was rendered, then stop (see below)
             interrupted = e
         gl_info, how = ex.gl_info(), ex.describe()

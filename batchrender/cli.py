@@ -16,12 +16,11 @@ import json
 import os
 import signal
 import sys
-import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import __version__
+from . import __version__, stop
 from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, exit_for_signal
 
 #: Commands that live in their own modules: name → (module, one-line help). The module
@@ -151,18 +150,6 @@ def _out_error(out: Path) -> str | None:
     return None
 
 
-class Terminated(KeyboardInterrupt):
-    """A signal (SIGTERM) turned into the same clean stop as SIGINT."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _terminate(signum: int, _frame: object) -> None:
-    raise Terminated(signum)
-
-
 def _render(args: argparse.Namespace, as_program: bool = False) -> int:
     """``as_program``: this process is the command (``main()`` with the process's own
     arguments), not a caller rendering in its own process (tests). Then the cyclic garbage
@@ -257,15 +244,15 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
         print(f"batchrender: no such scene file: {', '.join(missing)}{hint}", file=sys.stderr)
         return EXIT_USAGE
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
-        result = run_batch(args.scenes, args.out, sizes=args.sizes,
-                           png_level=DEFAULT_PNG_LEVEL if args.png_level is None
-                           else args.png_level, progress=say, shard=shard,
-                           check=not args.no_check, jobs=args.jobs,
-                           executor=pool or args.executor, scheduler=args.scheduler,
-                           junit=args.junit)
+        with stop.holding():  # a signal stops the run between frames (batchrender.stop)
+            result = run_batch(args.scenes, args.out, sizes=args.sizes,
+                               png_level=DEFAULT_PNG_LEVEL if args.png_level is None
+                               else args.png_level, progress=say, shard=shard,
+                               check=not args.no_check, jobs=args.jobs,
+                               executor=pool or args.executor, scheduler=args.scheduler,
+                               junit=args.junit)
+            late = stop.held()  # after the last frame: the report is whole
     except (ContextUnavailable, ExecutorUnavailable) as e:
         print(f"batchrender: {e}", file=sys.stderr)
         return EXIT_USAGE
@@ -275,17 +262,14 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
               f"{s['frames_ok']}/{s['frames']} frames rendered, reported in "
               f"{args.out / 'report.json'}", file=sys.stderr)
         return exit_for_signal(e.signum)
-    except KeyboardInterrupt as e:  # before any frame: nothing to report
+    except KeyboardInterrupt as e:  # before any frame: the report says nothing was rendered
         signum = getattr(e, "signum", signal.SIGINT)
-        print(f"batchrender: interrupted by {signal.Signals(signum).name} before rendering",
-              file=sys.stderr)
+        print(f"batchrender: interrupted by {signal.Signals(signum).name} before rendering: "
+              f"{_report_nothing(args, signum)}", file=sys.stderr)
         return exit_for_signal(signum)
     except OSError as e:
         print(f"batchrender: {write_error(e)}", file=sys.stderr)
         return EXIT_USAGE
-    finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
     from .terminal import summary_lines
 
     s = result.summary()
@@ -296,4 +280,25 @@ def _render_with(args: argparse.Namespace, pool: Any, as_program: bool) -> int:
         if rec.status != "ok" and rec.error:
             print(f"failed: {rec.error}")
     print("\n".join(summary_lines(result.scenes, checked=not args.no_check)))
+    if late is not None:
+        print(f"batchrender: interrupted by {signal.Signals(late).name} after the last frame: "
+              f"{s['frames_ok']}/{s['frames']} frames rendered, reported in "
+              f"{args.out / 'report.json'}", file=sys.stderr)
+        return exit_for_signal(late)
     return EXIT_OK if result.ok else EXIT_FAILED
+
+
+def _report_nothing(args: argparse.Namespace, signum: int) -> str:
+    """An empty report (and page, and JUnit file) for a run stopped before its first frame,
+    so that ``report.json`` is this run's; what it says, for the one line."""
+    from .output import write_error
+    from .publish import publish
+    from .records import BatchResult
+
+    run = {"executor": args.executor, "jobs": args.jobs, "check": not args.no_check,
+           "interrupted": signal.Signals(signum).name}
+    try:
+        publish(BatchResult([], {}, args.out, run), args.junit)
+    except OSError as e:
+        return f"no report: {write_error(e)}"
+    return f"nothing rendered, reported in {args.out / 'report.json'}"

@@ -274,17 +274,22 @@ def test_an_interrupted_runs_temp_files_are_removed(tmp_path: Path, good: Path,
     assert (out / "good" / ".64x48.json.0123456789ab.tmp").is_dir()
 
 
-def _stop_after_first_frame(monkeypatch: pytest.MonkeyPatch, stop: Any) -> None:
+def _stop_after_first_frame(monkeypatch: pytest.MonkeyPatch, stop: Any,
+                            during: bool = False) -> None:
+    """``stop()`` as the second frame starts, or (``during``) as the first one ends."""
     from batchrender.worker import Worker
 
     real = Worker.run
     done: list[Any] = []
 
     def run_one(self: Worker, task: Any) -> Any:
-        if done:
+        if done and not during:
             stop()
         done.append(task)
-        return real(self, task)
+        frame = real(self, task)
+        if during and len(done) == 1:
+            stop()
+        return frame
 
     monkeypatch.setattr(Worker, "run", run_one)
 
@@ -335,8 +340,11 @@ def test_sigterm_reports_what_was_rendered(tmp_path: Path, good: Path,
                                            monkeypatch: pytest.MonkeyPatch,
                                            capsys: pytest.CaptureFixture[str],
                                            gpu: Any) -> None:
+    """A signal during a frame is acted on when it is finished (a GL call does not survive an
+    exception from inside it): the next frame is not rendered."""
     before = signal.getsignal(signal.SIGTERM)
-    _stop_after_first_frame(monkeypatch, lambda: os.kill(os.getpid(), signal.SIGTERM))
+    _stop_after_first_frame(monkeypatch, lambda: os.kill(os.getpid(), signal.SIGTERM),
+                            during=True)
     _interrupted(tmp_path, good, capsys, 143, "SIGTERM")
     assert signal.getsignal(signal.SIGTERM) is before
 

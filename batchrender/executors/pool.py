@@ -20,6 +20,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from .. import stop
 from ..errors import ContextUnavailable
 from ..records import FrameRecord
 from ..threads import lp_threads_for
@@ -35,7 +36,15 @@ if TYPE_CHECKING:
 
 
 def _process_main(conn: Connection, config: WorkerConfig, lp_threads: str) -> None:
-    """A worker process: one context for its life; messages in order from the parent."""
+    """A worker process: one context for its life; messages in order from the parent. It
+    starts with SIGINT and SIGTERM blocked (:meth:`ProcessPool._spawn`), then holds them:
+    either one ends it quietly after the frame it is on (the parent, which a Ctrl-C reaches
+    too, reports)."""
+    stop.unblock_into()
+    _serve(conn, config, lp_threads)
+
+
+def _serve(conn: Connection, config: WorkerConfig, lp_threads: str) -> None:
     import gc
 
     os.environ["LP_NUM_THREADS"] = lp_threads  # read by llvmpipe when the context is made
@@ -52,7 +61,7 @@ def _process_main(conn: Connection, config: WorkerConfig, lp_threads: str) -> No
         return
     conn.send(("ready", worker.gpu.describe()))
     try:
-        while (msg := conn.recv()) is not None:
+        while (msg := conn.recv()) is not None and stop.held() is None:
             if msg[0] == "task":
                 conn.send(("frame", msg[1], worker.run(msg[2])))
             elif msg[0] == "scene":
@@ -152,7 +161,11 @@ class ProcessPool:
         process = self._mp.Process(target=_process_main, args=(child, self.config,
                                                                self.lp_threads),
                                    name="batchrender-worker", daemon=True)
-        process.start()
+        from multiprocessing import resource_tracker
+
+        resource_tracker.ensure_running()  # its start unblocks the signals: before ours
+        with stop.blocked():  # until it has its handlers: no traceback from its imports
+            process.start()
         child.close()
         p = _Proc(process=process, conn=parent)
         p.start_sender()
@@ -175,9 +188,12 @@ class ProcessPool:
                 "worker_restarts": self.restarts}
 
     def _stop_all(self) -> None:
+        stopping = stop.held() is not None  # a signal stopped the run: no frame is awaited
         for p in self._procs:
             if p.alive:
                 p.outbox.put(_STOP)
+            if stopping and p.process.is_alive():
+                p.process.terminate()  # SIGTERM: it ends quietly, even while it starts
         for p in self._procs:
             p.process.join(timeout=10)
             if p.process.is_alive():  # pragma: no cover - a hung driver
@@ -293,6 +309,7 @@ class _Dispatch:
         if not live:
             return
         ready = wait([p.conn for p in live] + [p.process.sentinel for p in live], timeout)
+        stop.check()  # a Ctrl-C stops the workers too: their ends are not failures
         for p in live:
             if p.conn in ready:
                 msg = _recv(p)
@@ -313,6 +330,7 @@ class _Dispatch:
         done = 0
         self.fill()
         while done < len(self.tasks):
+            stop.check()
             mine = self.take(self.local) if self.pending else None
             # with a frame of our own to render, only collect what has arrived
             self.receive(0 if mine is not None else None)

@@ -22,6 +22,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import stop
 from ..errors import ShaderError
 from ..glsl import ProgramSpec, Source, shader_dir
 from .compile_child import OUT_OF_MEMORY
@@ -122,9 +123,10 @@ class _Child:
         top = str(Path(__file__).resolve().parents[2])  # the batchrender the parent runs
         env["PYTHONPATH"] = os.pathsep.join(p for p in (top, env.get("PYTHONPATH")) if p)
         env["PYTHONDONTWRITEBYTECODE"] = "1"  # it writes no file (a grading worker may not)
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "batchrender.gl.compile_child", str(memory_mb)],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+        with stop.blocked():  # a Ctrl-C is for the parent: the child ignores it (its main)
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "batchrender.gl.compile_child", str(memory_mb)],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
         self.err = bytearray()
         self.err_total = 0  #: bytes the child wrote to stderr so far (kept or not)
         self.drain = threading.Thread(target=self._drain, daemon=True)

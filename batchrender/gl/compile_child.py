@@ -97,5 +97,8 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
+    from .. import stop
+
+    stop.unblock_into(ignore=True)  # started with them blocked: never a verdict on a Ctrl-C
     # os._exit: no teardown of a driver that may be in a bad state
     os._exit(main(sys.argv[1:]))
