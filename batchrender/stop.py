@@ -13,6 +13,7 @@ stdlib: this module is imported first.
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -76,6 +77,25 @@ def holding() -> Iterator[None]:
         for s, h in before.items():
             signal.signal(s, h)
         _held.clear()
+
+
+@contextlib.contextmanager
+def wakeup() -> Iterator[int | None]:
+    """A pipe's read end that becomes readable when a signal arrives (``set_wakeup_fd``): a
+    loop that waits on pipes waits on it too, and calls :func:`check` when woken. None off
+    the main thread (there the loop waits as before)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield None
+        return
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    old = signal.set_wakeup_fd(w)
+    try:
+        yield r
+    finally:
+        signal.set_wakeup_fd(old)
+        os.close(r)
+        os.close(w)
 
 
 @contextlib.contextmanager

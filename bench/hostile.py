@@ -11,7 +11,7 @@ The promises: the exit code is one documented for that input; no traceback; one 
 input naming the file (and for a scene the JSON path); the good scene (or submission) still
 comes out and passes; nothing written outside --out (the case folder is compared before and
 after; HOME, XDG_CACHE_HOME and TMPDIR are inside it); no temp or partial files left in --out;
-under 60 s (killed then: a hang); peak RSS at most 2 GiB (wait4). Prints a Markdown table per
+under 240 s (killed then: a hang); peak RSS at most 2 GiB (wait4). Prints a Markdown table per
 category and every failing case with its id, what it was and the first lines of its output.
 A case is reproducible from its id and the seed (``--only ID``; ``--keep DIR`` keeps its
 folder). Exit code 0 when no promise broke, 1 otherwise.

@@ -18,6 +18,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from conftest import HANG_S
+
 #: Where Debian puts the browser: the real binary first (the /usr/bin wrapper only adds
 #: flags from /etc/chromium.d and, in some versions, prints a harmless shell warning).
 CANDIDATES = ("/usr/lib/chromium/chromium", "chromium", "chromium-browser", "google-chrome")
@@ -35,7 +37,7 @@ FLAGS = (
     "--mute-audio",
 )
 
-TIMEOUT_S = 60.0
+TIMEOUT_S = HANG_S
 
 
 def find_chromium() -> str | None:

@@ -28,6 +28,13 @@ if os.environ.get("CI", "").lower() == "true":
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "scenes"
 SHARED_MODELS = ROOT.parent / "shared" / "models"
+#: the grading tests' wall-clock limit per submission: one no correct submission reaches on a
+#: loaded machine (one needs 1–4 s on a quiet one, 10 s at a load of 8 on 2 cores). A test of
+#: the limit itself grades a submission that never finishes, against a limit of its own
+GRADE_SECONDS = 900.0
+#: a child process or thread not done after this is hung: far beyond any correct run's time on
+#: a loaded machine (the longest here takes seconds), so only a hang reaches it
+HANG_S = 600.0
 
 
 @pytest.fixture(scope="session")

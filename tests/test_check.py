@@ -36,7 +36,7 @@ from check_scenes import (
     strict_json,
     write_scenes,
 )
-from conftest import ROOT, SCENES, scene_dict
+from conftest import HANG_S, ROOT, SCENES, scene_dict
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pyglm import glm
@@ -561,7 +561,7 @@ def test_stale_frames_of_an_earlier_version_are_refused(gpu: Any, tmp_path: Path
     assert by["other"].status == "ok" and by["other"].check is not None
     assert by["other"].check.status == "passed"
     proc = subprocess.run([sys.executable, "-m", "batchrender", "check", str(out)],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+                          capture_output=True, text=True, cwd=ROOT, timeout=HANG_S)
     assert proc.returncode == 1, proc.stdout + proc.stderr
     report = strict_outputs(out)
     (rep,) = [s for s in report["scenes"] if s["scene"] == "scene"]

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import pytest
 from browser import chromium_or_skip, dump_dom, screenshot
-from conftest import SCENES, minimal_scene
+from conftest import HANG_S, SCENES, minimal_scene
 from sheet_records import records
 
 import batchrender
@@ -422,6 +422,6 @@ def test_sheet_is_the_same_however_the_records_were_built() -> None:
              "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), str(pkg)])})
         for seed in ("1", "2", "3")]  # in parallel: about one interpreter start in all
     for run in runs:
-        stdout, _ = run.communicate(timeout=60)
+        stdout, _ = run.communicate(timeout=HANG_S)
         assert run.returncode == 0
         assert stdout == html.encode()

@@ -4,8 +4,9 @@ sandbox, the limits, the rubric's validation and the image measures.
 The class (tests/submissions/): ``correct`` (full marks), ``model_normals`` (normals through
 the model matrix), ``leak`` (no wrong-side test), ``aspect43`` (its own projection, aspect
 fixed at 4:3), ``broken`` (a syntax error), ``secret`` (a mesh at ../../secret), ``endless``
-(a fragment shader loop that never ends). Each runs in its own worker process; the endless
-one hits a short time limit.
+(a fragment shader loop that never ends). Each runs in its own worker process. The class is
+graded with a limit no correct submission reaches however loaded the machine; the endless
+one apart, with a short limit of its own, which its loop reaches however fast the machine.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import GRADE_SECONDS, ROOT
 
 from batchrender.grade import report
 from batchrender.grade.probes import Shot, compare, erode, region
@@ -35,7 +36,8 @@ from batchrender.grade.rubric import (
 
 CLASS = ROOT / "tests" / "submissions"
 SECRET = "TOP-SECRET-7f3a: the exam answers"
-TIME_LIMIT = 8.0  # seconds: a normal submission needs 1–4 s here, the endless loop minutes
+ENDLESS = "endless"
+ENDLESS_SECONDS = 2.0  # its loop never ends: any limit is hit, on any machine
 
 #: student → {item: (status, {finding codes})}; submission-level findings under None
 EXPECTED: dict[str, dict[str | None, tuple[str, set[str]]]] = {
@@ -68,24 +70,31 @@ def _copy_class(dst: Path) -> Path:
     return dst / "class"
 
 
-def _grade(subs_dir: Path, out: Path, rubric: Rubric, workers: int = 2) -> list[Any]:
+def _grade(subs_dir: Path, out: Path, rubric: Rubric, workers: int = 2,
+           only: Any = lambda _name: True) -> list[Any]:
     from batchrender.grade.runner import discover, grade_class
 
-    results, _ = grade_class(discover(subs_dir), rubric, out, workers=workers,
-                             rubric_name="lecture6.json")
+    subs = [(name, folder) for name, folder in discover(subs_dir) if only(name)]
+    results, _ = grade_class(subs, rubric, out, workers=workers, rubric_name="lecture6.json")
     return results
 
 
 @pytest.fixture(scope="module")
 def graded(tmp_path_factory: pytest.TempPathFactory, _gpu_session: Any) -> dict[str, Any]:
-    """The class graded twice (into two folders) with the default rubric."""
+    """The class graded twice (into two folders) with the default rubric; the endless one
+    apart (twice too), with its short limit."""
     base = tmp_path_factory.mktemp("grade")
     subs = _copy_class(base)
-    rubric = with_limits(load_rubric(default_rubric_path()), seconds=TIME_LIMIT)
+    rubric = with_limits(load_rubric(default_rubric_path()), seconds=GRADE_SECONDS)
+    short = with_limits(load_rubric(default_rubric_path()), seconds=ENDLESS_SECONDS)
     out_a, out_b = base / "out_a", base / "out_b"
-    results = _grade(subs, out_a, rubric)
-    _grade(subs, out_b, rubric)
-    return {"base": base, "out": out_a, "out_b": out_b, "results": results}
+    results = _grade(subs, out_a, rubric, only=lambda n: n != ENDLESS)
+    _grade(subs, out_b, rubric, only=lambda n: n != ENDLESS)
+    endless_a, endless_b = base / "endless_a", base / "endless_b"
+    results += _grade(subs, endless_a, short, only=lambda n: n == ENDLESS)
+    _grade(subs, endless_b, short, only=lambda n: n == ENDLESS)
+    return {"base": base, "out": out_a, "out_b": out_b, "endless": endless_a,
+            "endless_b": endless_b, "results": results}
 
 
 def _report(out: Path, student: str) -> dict[str, Any]:
@@ -93,11 +102,16 @@ def _report(out: Path, student: str) -> dict[str, Any]:
     return data
 
 
+def _out(graded: dict[str, Any], student: str) -> Path:
+    """The folder ``student`` was graded into."""
+    return Path(graded["endless" if student == ENDLESS else "out"])
+
+
 @pytest.mark.gl
 @pytest.mark.parametrize("student", sorted(EXPECTED))
 def test_each_submission_gets_exactly_its_findings(graded: dict[str, Any],
                                                    student: str) -> None:
-    rep = _report(graded["out"], student)
+    rep = _report(_out(graded, student), student)
     expected = EXPECTED[student]
     found = {None: {f["code"] for f in rep["findings"]}}
     for item in rep["items"]:
@@ -172,9 +186,10 @@ def test_evidence_numbers_and_images(graded: dict[str, Any]) -> None:
     assert ce["message"].startswith("phong.frag:22: error:"), ce  # the ';' missing on 21
     assert "/" not in ce["message"].split(":")[0]  # relative to the submission
     # the endless loop: stopped by the time limit while the first term was graded
-    (tl,) = [f for i in _report(out, "endless")["items"] for f in i["findings"]]
-    assert tl["item"] == "phong_ambient" and tl["evidence"]["seconds"] == TIME_LIMIT
-    models = next(i for i in _report(out, "endless")["items"] if i["id"] == "models")
+    endless = _report(graded["endless"], ENDLESS)
+    (tl,) = [f for i in endless["items"] for f in i["findings"]]
+    assert tl["item"] == "phong_ambient" and tl["evidence"]["seconds"] == ENDLESS_SECONDS
+    models = next(i for i in endless["items"] if i["id"] == "models")
     assert models["status"] == "pass"  # graded before anything was rendered
 
 
@@ -183,12 +198,12 @@ def test_the_secret_is_never_read(graded: dict[str, Any]) -> None:
     rep = _report(graded["out"], "secret")
     (f,) = rep["findings"]
     assert "meshes.loot.file" in f["message"] and "'../../secret'" in f["message"]
-    for p in graded["out"].rglob("*"):
+    for p in (*graded["out"].rglob("*"), *graded["endless"].rglob("*")):
         if p.is_file():
             assert SECRET.encode() not in p.read_bytes(), p
     # nothing was written outside the output folders
     written = {p.relative_to(graded["base"]).parts[0] for p in graded["base"].iterdir()}
-    assert written == {"secret", "class", "out_a", "out_b"}
+    assert written == {"secret", "class", "out_a", "out_b", "endless_a", "endless_b"}
     class_files = sorted(str(p.relative_to(graded["base"])) for p in
                          (graded["base"] / "class").rglob("*"))
     assert class_files == sorted("class/" + str(p.relative_to(CLASS))
@@ -196,8 +211,9 @@ def test_the_secret_is_never_read(graded: dict[str, Any]) -> None:
 
 
 @pytest.mark.gl
-def test_grading_twice_gives_identical_outputs(graded: dict[str, Any]) -> None:
-    a, b = graded["out"], graded["out_b"]
+@pytest.mark.parametrize("which", ["out", "endless"])
+def test_grading_twice_gives_identical_outputs(graded: dict[str, Any], which: str) -> None:
+    a, b = graded[which], graded[f"{which}_b"]
     files_a = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
     files_b = sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file())
     assert files_a == files_b
@@ -214,14 +230,16 @@ def test_summary_csv_and_timings(graded: dict[str, Any]) -> None:
     assert lines[0] == ("student,score,max,phong_ambient,phong_diffuse,phong_specular,"
                         "wrong_side,models,no_deform,findings")
     rows = {ln.split(",")[0]: ln.split(",") for ln in lines[1:]}
-    assert sorted(rows) == sorted(EXPECTED)
+    assert sorted(rows) == sorted(set(EXPECTED) - {ENDLESS})
     assert rows["correct"][1:9] == ["10", "10", "1", "2", "2", "2", "1", "2"]
     assert rows["leak"][6] == "0" and rows["leak"][-1] == "leak"
     timing = json.loads((out / "timing.json").read_text())
     by = {t["student"]: t for t in timing["submissions"]}
-    assert by["endless"]["outcome"] == "time_limit"
-    assert TIME_LIMIT <= by["endless"]["grading_s"] < TIME_LIMIT + 5
-    assert by["correct"]["outcome"] == "graded"
+    (endless,) = json.loads((graded["endless"] / "timing.json").read_text())["submissions"]
+    assert endless["outcome"] == "time_limit"
+    # stopped at its limit, not later (the next deadline, start-up's, is 120 s)
+    assert ENDLESS_SECONDS <= endless["grading_s"] < ENDLESS_SECONDS + 60
+    assert all(t["outcome"] == "graded" for t in by.values())
     assert by["correct"]["peak_mib"] < load_rubric(default_rubric_path()).limits.memory_mb
 
 
@@ -264,7 +282,7 @@ def test_links_out_and_missing_inputs(tmp_path: Path, _gpu_session: Any) -> None
     _variant(subs, "blinn_in_phong", blinn_in_phong)
     (subs / "linked_folder").symlink_to(tmp_path / "class" / "hard_coded")
     out = tmp_path / "out"
-    rubric = with_limits(load_rubric(default_rubric_path()), seconds=30)
+    rubric = with_limits(load_rubric(default_rubric_path()), seconds=GRADE_SECONDS)
     _grade(subs, out, rubric)
 
     rep = _report(out, "link_shader")
@@ -313,7 +331,7 @@ def test_memory_and_triangle_limits(tmp_path: Path, _gpu_session: Any) -> None:
     _variant(subs, "fine")
     rubric = load_rubric(default_rubric_path())
     rubric = rubric.model_copy(update={"limits": rubric.limits.model_copy(
-        update={"triangles": 12_000_000, "memory_mb": 1000, "seconds": 60})})
+        update={"triangles": 12_000_000, "memory_mb": 1000, "seconds": GRADE_SECONDS})})
     out = tmp_path / "out"
     _grade(subs, out, rubric)
     huge = _report(out, "huge")

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import HANG_S, ROOT
 
 from batchrender import api
 from batchrender.errors import ShaderError
@@ -346,7 +346,7 @@ def _grade_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run([sys.executable, "-m", "batchrender", "grade", *args,
                            "--workers", "2", "--time-limit", "20"], cwd=cwd, env=env,
-                          capture_output=True, text=True, check=False, timeout=300)
+                          capture_output=True, text=True, check=False, timeout=HANG_S)
 
 
 @pytest.fixture(scope="module")

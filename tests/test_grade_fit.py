@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import GRADE_SECONDS, ROOT
 
 from batchrender.grade.fit import fit
 from batchrender.grade.rubric import default_rubric_path, load_rubric, with_limits
@@ -63,7 +63,7 @@ def graded(tmp_path_factory: pytest.TempPathFactory, _gpu_session: Any) -> Path:
     for name, guard in GUARDS.items():
         _student(subs, name, guard)
     out = tmp / "out"
-    rubric = with_limits(load_rubric(default_rubric_path()), seconds=60)
+    rubric = with_limits(load_rubric(default_rubric_path()), seconds=GRADE_SECONDS)
     grade_class(discover(subs), rubric, out, workers=2, rubric_name="lecture6.json")
     return out
 
@@ -131,7 +131,7 @@ def test_a_rubric_can_make_a_written_in_coefficient_cost_points(tmp_path: Path,
     subs = tmp_path / "class"
     subs.mkdir()
     _student(subs, "guarded", GUARDS["guarded"])
-    rubric = with_limits(load_rubric(default_rubric_path()), seconds=60)
+    rubric = with_limits(load_rubric(default_rubric_path()), seconds=GRADE_SECONDS)
     strict = Fitted(ambient="colour", shininess=(38.0, 42.0), highlight="white")
     items = tuple(i.model_copy(update={"fitted": strict}) if i.check == "match" else i
                   for i in rubric.items)

@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 from browser import chromium_or_skip, dump_dom, screenshot
-from conftest import ROOT
+from conftest import GRADE_SECONDS, ROOT
 
 from batchrender.grade.rubric import default_rubric_path, load_rubric, with_limits
 from batchrender.grade.runner import discover, grade_class
@@ -47,7 +47,7 @@ def page(tmp_path_factory: pytest.TempPathFactory, _gpu_session: Any) -> Path:
     for name in ("correct", "leak", "broken", "model_normals"):
         shutil.copytree(CLASS / name, subs / name)
     out = base / "grades"
-    rubric = with_limits(load_rubric(default_rubric_path()), seconds=30)
+    rubric = with_limits(load_rubric(default_rubric_path()), seconds=GRADE_SECONDS)
     grade_class(discover(subs), rubric, out, workers=2)
     return out
 

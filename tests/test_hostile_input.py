@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import minimal_scene
+from conftest import HANG_S, minimal_scene
 
 from batchrender import cli, meshes
 from batchrender.errors import SceneError
@@ -37,7 +37,7 @@ def mesh_scene(file: str) -> dict[str, Any]:
                          objects=[{"name": "thing", "mesh": "thing", "material": "m"}])
 
 
-def run_beside_good(tmp_path: Path, bad: Path | str, timeout: float = 60.0) -> dict[str, Any]:
+def run_beside_good(tmp_path: Path, bad: Path | str, timeout: float = HANG_S) -> dict[str, Any]:
     """``batchrender --out OUT bad good`` in a thread (a hang fails the test rather than the
     suite); exit 1, the good scene rendered; the bad scene's report entry."""
     good = write(tmp_path / "good.json", minimal_scene())
@@ -83,7 +83,7 @@ def test_reading_stops_past_the_limit_even_when_the_size_lies() -> None:
 def test_a_fifo_beside_a_good_scene(tmp_path: Path, gpu: Any) -> None:
     fifo = tmp_path / "pipe.json"
     os.mkfifo(fifo)
-    entry = run_beside_good(tmp_path, fifo, timeout=30)
+    entry = run_beside_good(tmp_path, fifo)
     assert "pipe.json: not a regular file" in entry["error"]
 
 
@@ -231,9 +231,9 @@ HEADER = "// a triangle\nconst float tri[18] = {\n" + ",\n".join(
 
 def test_an_unclosed_comment_after_the_array_is_linear() -> None:
     text = HEADER + "/* " * 200_000  # 600 KB of unclosed comments: the old regex took > 60 s
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: what a busy machine does not stretch
     v, _ = parse_c_header(text, "tri.h")
-    assert time.perf_counter() - t0 < 5.0
+    assert time.process_time() - t0 < 5.0
     assert v.shape == (3, 6)
 
 

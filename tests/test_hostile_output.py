@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT, minimal_scene
+from conftest import HANG_S, ROOT, minimal_scene
 
 from batchrender import cli
 
@@ -357,7 +357,7 @@ def _as_a_user(tmp_path: Path, *argv: str | Path,
     base = {k: v for k, v in os.environ.items() if not k.startswith(("MESA_", "XDG_"))}
     return subprocess.run([sys.executable, "-m", "batchrender", *map(str, argv)],
                           env={**base, "HOME": str(home), **(env or {})}, cwd=tmp_path,
-                          capture_output=True, text=True, timeout=120, check=False)
+                          capture_output=True, text=True, timeout=HANG_S, check=False)
 
 
 @pytest.mark.gl

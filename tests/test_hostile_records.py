@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import HANG_S
 
 from batchrender import cli
 from batchrender.frame_check import BodyMeasure
@@ -222,7 +223,7 @@ def test_a_fifo_as_a_record_does_not_block(name: str, tmp_path: Path) -> None:
     os.mkfifo(out / "bad" / name)
     # in a child, so that a blocking open fails the test instead of hanging it
     run = subprocess.run([sys.executable, "-m", "batchrender", "check", str(out), "-q"],
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=HANG_S)
     assert_one_line(out, name, "not a regular file (a folder, FIFO or device", run.returncode,
                     run.stderr)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import ROOT, SCENES, minimal_scene
+from conftest import HANG_S, ROOT, SCENES, minimal_scene
 
 from batchrender.batch import run_batch
 from batchrender.executors import WorkerConfig
@@ -146,7 +146,7 @@ def test_cli_jobs_progress_and_outputs(gpu: Any, tmp_path: Path) -> None:
     size_args = [a for z in SIZES for a in ("--size", z)]
     r = subprocess.run([sys.executable, "-m", "batchrender", "--jobs", "2", "--out",
                         str(tmp_path / "two"), *size_args, *map(str, files)],
-                       capture_output=True, text=True, cwd=ROOT, timeout=120,
+                       capture_output=True, text=True, cwd=ROOT, timeout=HANG_S,
                        env={**os.environ, "PYTHONPATH": str(ROOT)}, check=False)
     assert r.returncode == 1, r.stderr  # the two broken scenes
     assert_same_outputs(tmp_path / "one", tmp_path / "two")

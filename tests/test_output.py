@@ -297,12 +297,12 @@ def _hold_lock(path: Path) -> Any:
     """A child process that writes ``path`` and holds it locked (as atomic_write does)."""
     import subprocess
 
-    code = ("import fcntl, os, sys, time\n"
+    code = ("import fcntl, os, sys\n"
             "fd = os.open(sys.argv[1], os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)\n"
             "fcntl.flock(fd, fcntl.LOCK_EX); os.write(fd, b'partial')\n"
-            "print('held', flush=True); time.sleep(60)\n")
+            "print('held', flush=True); sys.stdin.read()\n")  # held until it is killed
     child = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE,
-                             text=True)
+                             stdin=subprocess.PIPE, text=True)
     assert child.stdout is not None and child.stdout.readline() == "held\n"
     return child
 
@@ -317,7 +317,7 @@ def test_a_temp_another_process_is_writing_is_left_until_it_dies(tmp_path: Path)
         assert live.read_bytes() == b"partial"
     finally:
         child.kill()
-        child.wait()
+        child.communicate()  # closes its stdin and stdout too
     assert output.remove_stale_temps(tmp_path) == [live]  # its writer is gone
     assert not live.exists()
 

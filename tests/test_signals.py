@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -29,8 +30,9 @@ import pytest
 from conftest import ROOT, minimal_scene
 
 from batchrender import __version__
+from bench.support.processes import has_stop_handlers
 
-pytestmark = pytest.mark.skipif(not Path("/proc/self/status").is_file(),
+needs_proc = pytest.mark.skipif(not Path("/proc/self/status").is_file(),
                                 reason="needs Linux's /proc to see the handlers")
 
 #: 20 moments from 0 to 2 s after the handlers are in place
@@ -64,18 +66,6 @@ class Outcome:
         return f"{s['frames_ok']}/{s['frames']} rendered, {s['frames_interrupted']} interrupted"
 
 
-def _has_handlers(pid: int) -> bool:
-    """Whether the process catches SIGINT and SIGTERM (Python catches SIGINT itself from its
-    start; SIGTERM only once batchrender.launch has run)."""
-    try:
-        text = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
-        return False
-    caught = int(next(ln for ln in text.splitlines() if ln.startswith("SigCgt:")).split()[1], 16)
-    want = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
-    return caught & want == want
-
-
 def _wait(p: subprocess.Popen[str], seconds: float) -> None:
     """Up to ``seconds`` for the process to end (it may: then nothing waits longer)."""
     with contextlib.suppress(subprocess.TimeoutExpired):
@@ -91,7 +81,7 @@ def _run(base: Path, scene: Path, k: int, sig: int) -> Outcome:
                          cwd=base, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
     t0 = time.perf_counter()
-    while p.poll() is None and not (seen := _has_handlers(p.pid)):
+    while p.poll() is None and not (seen := has_stop_handlers(p.pid)):
         _wait(p, 0.002)
     ready = time.perf_counter()
     _wait(p, ready + moment - time.perf_counter())
@@ -142,6 +132,7 @@ def _broken(o: Outcome, out: Path) -> list[str]:
     return why
 
 
+@needs_proc
 @pytest.mark.gl
 @pytest.mark.slow
 def test_a_signal_at_any_of_20_moments_is_one_line_an_exit_code_and_a_report(
@@ -187,3 +178,55 @@ def test_the_handlers_come_before_the_heavy_imports() -> None:
                        timeout=600, check=False)
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines() == ["[]", f"batchrender {__version__}"]
+
+
+def _grade_process(tmp_path: Path) -> tuple[subprocess.Popen[str], Path]:
+    """``batchrender grade`` on alice (a correct submission) and zed (one whose shader never
+    finishes, under a limit it does not reach in this test), one worker: alice first."""
+    subs = tmp_path / "class"
+    shutil.copytree(ROOT / "tests" / "submissions" / "correct", subs / "alice")
+    shutil.copytree(ROOT / "tests" / "submissions" / "endless", subs / "zed")
+    out = tmp_path / "grades"
+    p = subprocess.Popen([sys.executable, "-m", "batchrender", "grade", str(subs), "--out",
+                          str(out), "--workers", "1", "--time-limit", "3600"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    return p, out
+
+
+def _grade_stopped(p: subprocess.Popen[str], out: Path, sig: int, graded: list[str]) -> None:
+    stdout, stderr = p.communicate(timeout=600)
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(p.pid, signal.SIGKILL)
+    assert "Traceback" not in stdout + stderr
+    assert p.returncode == 128 + sig, stderr
+    (line,) = [ln for ln in stderr.splitlines() if ln.strip()]
+    name = signal.Signals(sig).name
+    assert f"interrupted by {name}: {len(graded)} of 2 submissions graded" in line
+    rows = (out / "summary.csv").read_text().splitlines()[1:]
+    assert [r.split(",")[0] for r in rows] == graded
+    assert not (out / "zed").exists()  # stopped while it was graded: not reported
+
+
+@needs_proc
+@pytest.mark.gl
+@pytest.mark.slow
+def test_grade_stopped_after_a_submission_reports_it(tmp_path: Path) -> None:
+    """SIGTERM once the command says alice is graded (its progress line): alice in the
+    summary, zed (in progress) stopped and left out."""
+    p, out = _grade_process(tmp_path)
+    assert p.stdout is not None
+    first = p.stdout.readline()
+    assert first.startswith("[1/2] alice: 10/10"), first
+    os.killpg(p.pid, signal.SIGTERM)
+    _grade_stopped(p, out, signal.SIGTERM, ["alice"])
+
+
+@needs_proc
+@pytest.mark.gl
+def test_grade_stopped_at_its_start_reports_nothing_graded(tmp_path: Path) -> None:
+    p, out = _grade_process(tmp_path)
+    while p.poll() is None and not has_stop_handlers(p.pid):
+        _wait(p, 0.002)
+    os.killpg(p.pid, signal.SIGINT)
+    _grade_stopped(p, out, signal.SIGINT, [])

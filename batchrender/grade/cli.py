@@ -44,9 +44,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import importlib.util
 
-    from ..errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ContextUnavailable
+    from .. import stop
+    from ..errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ContextUnavailable, exit_for_signal
     from .rubric import RubricError, default_rubric_path, load_rubric, with_limits
-    from .runner import discover, grade_class, skipped
+    from .runner import GradeInterrupted, discover, grade_class, skipped
 
     if importlib.util.find_spec("flip_evaluator") is None:
         print("batchrender grade: needs the flip-evaluator package (NVIDIA's FLIP metric): "
@@ -77,11 +78,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"batchrender grade: {unseen} (rename one to grade it)", file=sys.stderr)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
     try:
-        results, timings = grade_class(subs, rubric, args.out, workers=args.workers,
-                                       progress=say, rubric_name=path.name)
+        with stop.holding():  # a signal stops the grading between messages (runner)
+            results, timings = grade_class(subs, rubric, args.out, workers=args.workers,
+                                           progress=say, rubric_name=path.name)
     except ContextUnavailable as e:
         print(f"batchrender grade: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except GradeInterrupted as e:
+        print(f"batchrender grade: interrupted by {stop.name(e.signum)}: {e.graded} of "
+              f"{e.total} submissions graded, summary: {args.out / 'summary.csv'}",
+              file=sys.stderr)
+        return exit_for_signal(e.signum)
     bad = [t for t in timings if t.outcome != "graded"]
     print(f"graded {len(results)} submissions; {len(bad)} hit a limit or failed; "
           + (f"{unseen}; " if unseen else "")

@@ -18,10 +18,12 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from multiprocessing import resource_tracker
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from pathlib import Path
 
+from .. import stop
 from ..errors import ContextUnavailable
 from ..output import write_json
 from ..threads import lp_threads_for
@@ -119,29 +121,38 @@ def grade_class(
     timings: list[Timing] = []
     out_dir.mkdir(parents=True, exist_ok=True)
     total = len(pending)
+    interrupted: stop.Stopped | None = None
     try:
-        while pending or running:
-            while pending and len(running) < n_workers:
-                job = pending.popleft()
-                parent, child = spawn.Pipe(duplex=False)
-                proc = spawn.Process(target=main, args=(job, child), daemon=True,
-                                     name=f"grade-{job.student}")
-                proc.start()
-                child.close()  # the worker holds the only write end: its exit is our EOF
+        with stop.wakeup() as wake:  # a signal wakes the wait below; check() then stops
+            while pending or running:
+                stop.check()  # a SIGINT or SIGTERM: the submissions in progress are dropped
+                while pending and len(running) < n_workers:
+                    job = pending.popleft()
+                    parent, child = spawn.Pipe(duplex=False)
+                    proc = spawn.Process(target=main, args=(job, child), daemon=True,
+                                         name=f"grade-{job.student}")
+                    resource_tracker.ensure_running()  # it unblocks them: before ours
+                    with stop.blocked():  # until the worker ignores them (its main)
+                        proc.start()
+                    child.close()  # the worker holds the only write end: its exit is our EOF
+                    now = time.monotonic()
+                    running[parent] = _Run(job, proc, parent, now,
+                                           now + limits.startup_seconds)
+                timeout = max(0.0, min(r.deadline for r in running.values()) - time.monotonic())
+                for conn in wait([*running, *([] if wake is None else [wake])], timeout):
+                    if not isinstance(conn, Connection):
+                        continue  # the signal's wake-up: stop.check() stops the loop
+                    run = running[conn]
+                    if _drain(run, limits.seconds):
+                        _finish(run, running, results, timings, out_dir, rubric, rubric_name,
+                                say, total)
                 now = time.monotonic()
-                running[parent] = _Run(job, proc, parent, now, now + limits.startup_seconds)
-            timeout = max(0.0, min(r.deadline for r in running.values()) - time.monotonic())
-            for conn in wait(list(running), timeout):
-                assert isinstance(conn, Connection)
-                run = running[conn]
-                if _drain(run, limits.seconds):
+                for run in [r for r in running.values() if now >= r.deadline]:
+                    run.process.kill()
                     _finish(run, running, results, timings, out_dir, rubric, rubric_name, say,
-                            total)
-            now = time.monotonic()
-            for run in [r for r in running.values() if now >= r.deadline]:
-                run.process.kill()
-                _finish(run, running, results, timings, out_dir, rubric, rubric_name, say,
-                        total, timed_out=True)
+                            total, timed_out=True)
+    except stop.Stopped as e:
+        interrupted = e
     finally:
         for run in running.values():
             run.process.kill()
@@ -151,7 +162,18 @@ def grade_class(
     report.write_class(out_dir, results, rubric, rubric_name)
     write_json(out_dir / "timing.json",
                {"workers": n_workers, "submissions": [t.__dict__ for t in timings]})
+    if interrupted is not None:
+        raise GradeInterrupted(len(results), total, interrupted.signum) from interrupted
     return results, timings
+
+
+class GradeInterrupted(KeyboardInterrupt):
+    """A signal stopped the grading; the class's files were written for the ``graded``
+    submissions of ``total`` (those in progress were stopped, and are not in them)."""
+
+    def __init__(self, graded: int, total: int, signum: int) -> None:
+        super().__init__(signum)
+        self.graded, self.total, self.signum = graded, total, signum
 
 
 def _probe(conn: Connection) -> None:

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
 
+from .. import stop
 from .rubric import Rubric
 
 
@@ -50,7 +51,9 @@ def confine(memory_mb: int, lp_threads: str) -> None:
 
 
 def main(job: Job, conn: Connection) -> None:
-    """The worker's entry point (the target of the spawned process)."""
+    """The worker's entry point (the target of the spawned process). Started with SIGINT and
+    SIGTERM blocked, it ignores them: the parent stops it (a Ctrl-C reaches both)."""
+    stop.unblock_into(ignore=True)
     try:
         confine(job.memory_mb, job.lp_threads)
         from ..errors import ContextUnavailable

@@ -36,6 +36,7 @@ from bench.support.hostile_cases import (
     schema_cases,
     write,
 )
+from bench.support.processes import has_stop_handlers
 
 #: the promises, in the table's column order
 PROMISES = (
@@ -49,7 +50,8 @@ PROMISES = (
     "hang",
     "memory",
 )
-TIME_LIMIT_S = 60.0
+#: a hang: far beyond any case's own time (the longest, 6.3 s) on a busy machine too
+TIME_LIMIT_S = 240.0
 MEMORY_LIMIT_MB = 2048.0
 KILL_MB = 4096.0
 
@@ -170,8 +172,10 @@ def group_rss_mb(pgid: int) -> float:
 
 
 def run_cli(argv: list[str], d: Path, sig: tuple[int, float, bool] | None = None) -> Run:
-    """The CLI in d: killed (its whole group) at TIME_LIMIT_S or KILL_MB; ``sig`` is sent at
-    its delay, to the process or to its group (as a terminal's Ctrl-C is)."""
+    """The CLI in d: killed (its whole group) at TIME_LIMIT_S or KILL_MB; ``sig`` is sent its
+    delay after the program holds SIGINT and SIGTERM (never earlier, while Python starts:
+    a moment that depends on the machine's speed), to the process or to its group (as a
+    terminal's Ctrl-C is)."""
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         t0 = time.perf_counter()
         p = subprocess.Popen(
@@ -187,10 +191,12 @@ def run_cli(argv: list[str], d: Path, sig: tuple[int, float, bool] | None = None
         done = threading.Event()
 
         def watch() -> None:
-            sent = False
-            while not done.wait(0.1):
+            sent, ready = False, None
+            while not done.wait(0.01 if sig and not sent else 0.1):
                 now = time.perf_counter() - t0
-                if sig and not sent and now >= sig[1]:
+                if sig and ready is None and has_stop_handlers(p.pid):
+                    ready = now
+                if sig and not sent and ready is not None and now >= ready + sig[1]:
                     sent = True
                     with contextlib.suppress(ProcessLookupError):
                         if sig[2]:
@@ -335,7 +341,7 @@ def run_case(case: Case, seed: int, keep: Path | None = None) -> Result:
             if "Traceback" in again.stdout + again.stderr:
                 broke(result, "traceback", "a traceback in the rerun")
             if again.hung:
-                broke(result, "hang", "the rerun took over 60 s")
+                broke(result, "hang", f"the rerun took over {TIME_LIMIT_S:.0f} s")
             good_output(result, plan, d, out)
         if plan.rerun or not plan.signal:
             for what in leftovers(out, out_before):
@@ -488,12 +494,7 @@ def judge(
     if "Traceback" in run.stdout + run.stderr:
         broke(r, "traceback", "a traceback in the output")
     if plan.signal:
-        if not out.exists() and run.code == -plan.signal[0]:
-            # the signal came before the run began (while Python started): nothing to report
-            r.why.append(f"note: signalled at {plan.signal[1]:.2f} s, before the run began")
-            r.broken = [p for p in r.broken if p != "exit"]
-            r.why = [w for w in r.why if not w.startswith("exit:")]
-        elif run.code not in (0, -signal.SIGKILL):
+        if run.code not in (0, -signal.SIGKILL):
             lines = message_lines(run.stderr)
             if len(lines) != 1 or "interrupted" not in lines[0]:
                 broke(

@@ -822,7 +822,7 @@ def signal_cases() -> list[Case]:
                                 }
                             ),
                         )
-                        delay = rng.uniform(0.3, 2.5)
+                        delay = rng.uniform(0.0, 2.5)  # after the handlers are in place
                         codes = {0, 128 + sig if sig != signal.SIGKILL else -sig}
                         return Plan(
                             "render",

@@ -1,10 +1,12 @@
 """Child processes: running one to completion with its own CPU time and peak RSS (from
-wait4), the environment children get, and this process's resident set size."""
+wait4), the environment children get, this process's resident set size, and whether a
+process has its SIGINT and SIGTERM handlers yet."""
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import tempfile
 import time
@@ -80,3 +82,17 @@ def rss_mb() -> float:
     """Resident set size of this process now (from /proc/self/statm)."""
     pages = int(Path("/proc/self/statm").read_text().split()[1])
     return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def has_stop_handlers(pid: int) -> bool:
+    """Whether process ``pid`` catches SIGINT and SIGTERM, as Linux shows it (``SigCgt`` in
+    ``/proc/<pid>/status``): Python catches SIGINT from its start, SIGTERM only once
+    ``batchrender.launch`` holds both — the point a signal test counts its moments from, so
+    that none depends on how fast the machine starts Python. False when it is gone."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    line = next((ln for ln in text.splitlines() if ln.startswith("SigCgt:")), "SigCgt: 0")
+    want = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
+    return int(line.split()[1], 16) & want == want
