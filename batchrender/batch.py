@@ -200,6 +200,8 @@ def run_batch(
                 stop.check()
         except KeyboardInterrupt as e:  # report what was rendered, then stop (see below)
             interrupted = e
+            for fr in ex.stopped():  # finished in another process as the stop came
+                by_name[fr.scene].frames.append(fr)
         gl_info, how = ex.gl_info(), ex.describe()
     finally:
         if not given:

@@ -36,12 +36,6 @@ DOUBLING = ("#version 330 core\nout vec4 color;\nuniform float u;\n#define A0 u\
             + "".join(f"#define A{i + 1} (A{i}+A{i})\n" for i in range(30))
             + "void main() { color = vec4(A30); }\n")
 GIB = 1 << 30
-#: a loop that waits for a value its body never reaches (sin stays ≤ 1 < 2), fed by a
-#: uniform so that no compiler can fold it: every draw of it runs until it is stopped
-ENDLESS_FRAG = ("#version 330 core\nout vec4 color;\nuniform float u;\n"
-                "void main() {\n    float t = u + fract(gl_FragCoord.x * 0.37);\n"
-                "    while (t < 2.0) { t = sin(t * 1.7 + u) + 0.5 * cos(t + gl_FragCoord.y); }\n"
-                "    color = vec4(t - 2.0);\n}\n")
 
 
 def shader_scene(folder: Path, fragment: str, vertex: str = VERTEX) -> Path:
@@ -164,15 +158,18 @@ def test_compile_errors_keep_their_file_and_line(gpu: Any, tmp_path: Path) -> No
 
 
 def test_a_timeout_is_one_line_naming_the_files(tmp_path: Path) -> None:
-    """A draw that never ends reaches any limit, however fast the machine (another memory
-    limit: a child of its own, not the running one)."""
-    spec_in(tmp_path / "t", ENDLESS_FRAG)
+    """A limit already over when the answer is awaited: the child is stopped before it can
+    answer, however fast the machine and whether or not it was running already (another
+    memory limit: a child of its own, not the running one). No shader is endless here: llvmpipe
+    leaves a loop after at most 65535 turns (a 3·10⁷-turn loop drew in 0.15 s), and the check
+    draws 16 pixels."""
+    spec_in(tmp_path / "t")
     files = (tmp_path / "t" / "my.vert", tmp_path / "t" / "my.frag")
-    vs, fs = Source(VERTEX, files[:1], "vertex"), Source(ENDLESS_FRAG, files[1:], "fragment")
+    vs, fs = Source(VERTEX, files[:1], "vertex"), Source(GOOD_FRAG, files[1:], "fragment")
     with pytest.raises(ShaderError) as e:
-        CompileCheck(memory_mb=1000, timeout_s=1.0)(ProgramSpec(*files), vs, fs)
+        CompileCheck(memory_mb=1000, timeout_s=0.0)(ProgramSpec(*files), vs, fs)
     assert str(e.value) == (f"{files[0]} + {files[1]}: compiling, linking and drawing it once "
-                            "took more than 1 s (stopped)")
+                            "took more than 0 s (stopped)")
 
 
 def test_the_switch_compiles_in_process(tmp_path: Path) -> None:

@@ -37,7 +37,9 @@ from batchrender.grade.rubric import (
 CLASS = ROOT / "tests" / "submissions"
 SECRET = "TOP-SECRET-7f3a: the exam answers"
 ENDLESS = "endless"
-ENDLESS_SECONDS = 2.0  # its loop never ends: any limit is hit, on any machine
+#: its loop never ends on a GPU, and on llvmpipe (which leaves a loop after 65535 turns) its
+#: probe images take minutes: a limit of 2 s is hit on any machine
+ENDLESS_SECONDS = 2.0
 
 #: student → {item: (status, {finding codes})}; submission-level findings under None
 EXPECTED: dict[str, dict[str | None, tuple[str, set[str]]]] = {

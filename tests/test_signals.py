@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import ROOT, minimal_scene
+from conftest import HANG_S, ROOT, minimal_scene
 
 from batchrender import __version__
 from bench.support.processes import has_stop_handlers
@@ -230,3 +230,35 @@ def test_grade_stopped_at_its_start_reports_nothing_graded(tmp_path: Path) -> No
         _wait(p, 0.002)
     os.killpg(p.pid, signal.SIGINT)
     _grade_stopped(p, out, signal.SIGINT, [])
+
+
+@pytest.mark.gl
+@pytest.mark.slow
+def test_a_stop_in_a_jobs_2_run_reports_every_frame_a_process_wrote(tmp_path: Path) -> None:
+    """Ctrl-C (to the group) once the run says its first frame is done: the frames a spawned
+    process finished as the stop came, and those it had sent ahead of the order, are in the
+    report as rendered; the rest are interrupted and have no files."""
+    scene = tmp_path / "frames.json"
+    scene.write_text(json.dumps(minimal_scene(render={"sizes": SIZES})))
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "batchrender", "--jobs", "2", "--out", str(out),
+                          str(scene)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, start_new_session=True)
+    assert p.stdout is not None
+    first = p.stdout.readline()
+    assert first.startswith(f"[1/{len(SIZES)}] ✓"), first
+    os.killpg(p.pid, signal.SIGINT)
+    _, stderr = p.communicate(timeout=HANG_S)
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(p.pid, signal.SIGKILL)
+    assert "Traceback" not in stderr
+    assert p.returncode in (0, 130), stderr  # 0: it had finished before the signal came
+    report = json.loads((out / "report.json").read_text())
+    (rec,) = report["scenes"]
+    statuses = {f["size"]: f["status"] for f in rec["frames"]}
+    assert set(statuses.values()) <= {"ok", "interrupted"} and len(statuses) == len(SIZES)
+    for size, status in statuses.items():
+        written = (out / rec["scene"] / f"{size}.png").is_file()
+        assert written == (status == "ok"), (size, status, written)
+        assert (out / rec["scene"] / f"{size}.json").is_file() == written
+    assert list(statuses.values()).count("ok") >= 1

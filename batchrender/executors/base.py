@@ -61,6 +61,10 @@ class Executor(Protocol):
     def describe(self) -> dict[str, object]:
         """How this executor runs, for the report's ``run`` section."""
 
+    def stopped(self) -> list[FrameRecord]:
+        """A stop (SIGINT, SIGTERM) ended :meth:`run` early: the frames finished and written
+        that it had not yielded yet, so that the report holds them."""
+
     def close(self) -> None: ...
 
 

@@ -76,6 +76,9 @@ class DaskExecutor:
     def gl_info(self) -> dict[str, object]:
         return self._gl
 
+    def stopped(self) -> list[FrameRecord]:
+        return []  # every frame was yielded as it was finished
+
     def describe(self) -> dict[str, object]:
         workers = self.client.scheduler_info().get("workers", {})
         return {"executor": "dask", "scheduler": self.address, "dask_workers": len(workers)}

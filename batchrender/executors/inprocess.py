@@ -45,6 +45,9 @@ class InProcess:
     def gl_info(self) -> dict[str, object]:
         return self.worker.gpu.describe()
 
+    def stopped(self) -> list[FrameRecord]:
+        return []  # every frame was yielded as it was finished
+
     def describe(self) -> dict[str, object]:
         return {"executor": "local", "jobs": 1}
 

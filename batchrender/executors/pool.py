@@ -149,6 +149,7 @@ class ProcessPool:
             elif gpu is None and saved is not None:
                 os.environ["LP_NUM_THREADS"] = saved
         self._slot = _Slot()
+        self._dispatch: _Dispatch | None = None
         self._gl: dict[str, object] = self.local.gpu.describe()
         self.restarts = 0
 
@@ -178,7 +179,12 @@ class ProcessPool:
     def run(self, tasks: Sequence[Task],
             resolved: Mapping[str, ResolvedScene]) -> Iterator[FrameRecord]:
         """Render ``tasks`` on every process; the records in plan order."""
-        yield from _Dispatch(self, tasks, resolved).run()
+        self._dispatch = _Dispatch(self, tasks, resolved)
+        yield from self._dispatch.run()
+
+    def stopped(self) -> list[FrameRecord]:
+        dispatch, self._dispatch = self._dispatch, None
+        return dispatch.collect() if dispatch is not None else []
 
     def gl_info(self) -> dict[str, object]:
         return self._gl
@@ -325,6 +331,29 @@ class _Dispatch:
                     self.requeue(p, front=False)
             elif p.process.sentinel in ready:
                 self.died(p)
+
+    def collect(self) -> list[FrameRecord]:
+        """After a stop: each spawned process is told (SIGTERM, held there) and finishes the
+        frame it is on; its record and those that had come in out of order are returned
+        (their files are written: the report holds them). The tasks queued behind are not
+        started."""
+        live = [p for p in self.pool._procs if p.alive and p.inflight]
+        for p in live:
+            with contextlib.suppress(OSError):
+                p.process.terminate()
+        from multiprocessing.connection import wait
+
+        while live:
+            ready = wait([p.conn for p in live] + [p.process.sentinel for p in live])
+            for p in list(live):
+                msg = _recv(p) if p.conn in ready else None
+                if msg is not None and msg[0] == "frame":
+                    p.inflight.remove(msg[1])
+                    self.results[msg[1]] = msg[2]
+                if (msg is None and (p.conn in ready or p.process.sentinel in ready)) \
+                        or not p.inflight:
+                    live.remove(p)  # ended, or nothing more it will render
+        return [self.results.pop(i) for i in sorted(self.results)]
 
     def run(self) -> Iterator[FrameRecord]:
         done = 0
