@@ -158,15 +158,18 @@ def test_compile_errors_keep_their_file_and_line(gpu: Any, tmp_path: Path) -> No
 
 
 def test_a_timeout_is_one_line_naming_the_files(tmp_path: Path) -> None:
-    """0.01 s is less than a Python process takes to start (another memory limit: a child
-    of its own, not the running one)."""
+    """A limit already over when the answer is awaited: the child is stopped before it can
+    answer, however fast the machine and whether or not it was running already (another
+    memory limit: a child of its own, not the running one). No shader is endless here: llvmpipe
+    leaves a loop after at most 65535 turns (a 3·10⁷-turn loop drew in 0.15 s), and the check
+    draws 16 pixels."""
     spec_in(tmp_path / "t")
     files = (tmp_path / "t" / "my.vert", tmp_path / "t" / "my.frag")
     vs, fs = Source(VERTEX, files[:1], "vertex"), Source(GOOD_FRAG, files[1:], "fragment")
     with pytest.raises(ShaderError) as e:
-        CompileCheck(memory_mb=1000, timeout_s=0.01)(ProgramSpec(*files), vs, fs)
+        CompileCheck(memory_mb=1000, timeout_s=0.0)(ProgramSpec(*files), vs, fs)
     assert str(e.value) == (f"{files[0]} + {files[1]}: compiling, linking and drawing it once "
-                            "took more than 0.01 s (stopped)")
+                            "took more than 0 s (stopped)")
 
 
 def test_the_switch_compiles_in_process(tmp_path: Path) -> None:

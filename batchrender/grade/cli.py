@@ -56,9 +56,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import importlib.util
 
-    from ..errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ContextUnavailable
+    from .. import stop
+    from ..errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ContextUnavailable, exit_for_signal
     from .rubric import RubricError, default_rubric_path, load_rubric, with_limits
-    from .runner import discover, grade_class, skipped
+    from .runner import GradeInterrupted, discover, grade_class, skipped
 
     if importlib.util.find_spec("flip_evaluator") is None:
         print("batchrender grade: needs the flip-evaluator package (NVIDIA's FLIP metric): "
@@ -114,15 +115,22 @@ def run(args: argparse.Namespace) -> int:
               + (" (the local zone: give an offset, +01:00, for another)" if local else ""),
               flush=True)
     try:
-        if args.at is not None:
-            subs, origins = at_deadline(subs, deadline, rubric, args.out, history=args.history,
-                                        workers=args.workers, progress=say,
-                                        rubric_name=path.name)
-        results, timings = grade_class(subs, rubric, args.out, workers=args.workers,
-                                       progress=say, rubric_name=path.name, origins=origins)
+        with stop.holding():  # a signal stops the grading between messages (runner)
+            if args.at is not None:
+                subs, origins = at_deadline(subs, deadline, rubric, args.out,
+                                            history=args.history, workers=args.workers,
+                                            progress=say, rubric_name=path.name)
+            results, timings = grade_class(subs, rubric, args.out, workers=args.workers,
+                                           progress=say, rubric_name=path.name,
+                                           origins=origins)
     except ContextUnavailable as e:
         print(f"batchrender grade: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except GradeInterrupted as e:
+        print(f"batchrender grade: interrupted by {stop.name(e.signum)}: {e.graded} of "
+              f"{e.total} submissions graded, summary: {args.out / 'summary.csv'}",
+              file=sys.stderr)
+        return exit_for_signal(e.signum)
     finally:
         if args.at is not None:
             from .trees import remove_trees
