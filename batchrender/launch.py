@@ -20,10 +20,11 @@ def main() -> int:
 
         code = command()
     except KeyboardInterrupt as e:  # a command that let its stop through: one line still
-        stop.hold()
+        stop.seal()
         signum = getattr(e, "signum", None) or stop.held() or stop.SIGNALS[0]
         print(f"batchrender: interrupted by {stop.name(signum)}", file=sys.stderr)
         return exit_for_signal(signum)
+    stop.seal()  # Python's shutdown puts the default actions back: a late signal must wait
     signum = stop.held()
     if signum is not None and code != exit_for_signal(signum):  # held, never acted on
         print(f"batchrender: interrupted by {stop.name(signum)}", file=sys.stderr)

@@ -44,6 +44,14 @@ def hold() -> None:
         signal.signal(s, _note)
 
 
+def seal() -> None:
+    """Both signals blocked for the rest of the process: the command is over and has said
+    what it will say. Python's shutdown puts back the default action of each signal it has
+    a handler for, so one landing then would end the process by the signal, silently; a
+    blocked one waits and ends with the process. What was held before stays held."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+
+
 def held() -> int | None:
     """The signal that arrived while held, if any: the run is stopping."""
     return _held[0] if _held else None

@@ -262,3 +262,23 @@ def test_a_stop_in_a_jobs_2_run_reports_every_frame_a_process_wrote(tmp_path: Pa
         assert written == (status == "ok"), (size, status, written)
         assert (out / rec["scene"] / f"{size}.json").is_file() == written
     assert list(statuses.values()).count("ok") >= 1
+
+
+def test_a_signal_during_python_shutdown_waits_instead_of_killing() -> None:
+    """Python's shutdown puts back each signal's default action; a signal landing then,
+    after the report and the exit code, ended the process silently (exit −2, seen at 24/24
+    frames in the 20-moment test). After the command, both wait: here the default action
+    is put back by hand and the signal sent, as the shutdown would meet it."""
+    probe = ("import os, signal, sys\n"
+             "from batchrender import launch\n"
+             "sys.argv = ['batchrender', 'schema']\n"
+             "code = launch.main()\n"
+             "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
+             "signal.signal(signal.SIGTERM, signal.SIG_DFL)\n"
+             "os.kill(os.getpid(), signal.SIGINT)\n"
+             "os.kill(os.getpid(), signal.SIGTERM)\n"
+             "print('alive', code, file=sys.stderr)\n")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                       timeout=600, check=False)
+    assert r.returncode == 0, (r.returncode, r.stderr)
+    assert r.stderr.strip() == "alive 0"
