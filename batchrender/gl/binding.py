@@ -56,6 +56,9 @@ PRODUCTS: dict[str, tuple[str, ...]] = {
 #: written once when the program is built: an intensity scalar, a light's ambient factor
 ONE = "constant 1"
 ATTRIBUTES = ("position", "normal")
+#: ``fed_by`` of an attribute beyond position and normal, and of a uniform left as linked
+EXTRA_ATTRIBUTE = "constant (0, 0, 0, 1)"
+INITIALIZER = "its GLSL initializer"
 
 # ---- types --------------------------------------------------------------------------------
 #: GL type → (GLSL name, scalar kind, columns, rows); kind f float, i int, u uint, b bool
@@ -123,8 +126,8 @@ def compatible(src: tuple[str, int, int], dst: tuple[str, int, int]) -> bool:
         return scols > 1 and dcols > 1 and dkind == "f"
     if srows == drows:
         return True
-    if srows == 1:
-        return skind == "f" and dkind == "f"  # a strength into a vector; not a count
+    if srows == 1:  # a strength into a vector; a count into an int vector's x
+        return (skind == "f" and dkind == "f") or (skind == "i" and dkind in "iu")
     return srows == 3 and drows == 4
 
 
@@ -270,7 +273,8 @@ def _words(table: Mapping[tuple[str, ...], tuple[str, ...]]) -> dict[str, tuple[
 #: normalised name → the inputs it may mean, the first its type can hold wins
 NAMES: dict[str, tuple[str, ...]] = _words({
     ("model", "m", "world", "object", "obj", "transform", "xform", "modeltoworld",
-     "objecttoworld", "modelworld", "objectworld"): (_M,),
+     "objecttoworld", "modelworld", "objectworld", "transformation", "modeltransformation",
+     "objecttransformation", "worldtransformation"): (_M,),
     ("view", "v"): (_V, _CAM),
     ("worldtoview", "worldtocamera", "lookat", "camview"): (_V,),
     ("projection", "proj", "p", "project", "perspective", "persp", "viewtoclip",
@@ -298,20 +302,25 @@ NAMES: dict[str, tuple[str, ...]] = _words({
      "surfacecolour", "modelcolor", "meshcolor", "objectalbedo"): (_COL,),
     ("ambient", "ambientstrength", "ka", "materialambient", "ambientcoefficient",
      "ambientcoeff", "ambientfactor", "ambientintensity", "ambientcolor", "ambientcolour",
-     "ambientlight", "kambient", "ambientk", "matambient"): (_KA,),
+     "ambientlight", "kambient", "ambientk", "matambient", "ra", "rambient",
+     "ambientreflectance", "ambientreflection"): (_KA,),
     ("diffuse", "diffusestrength", "kd", "materialdiffuse", "diffusecoefficient",
-     "diffusecoeff", "diffusefactor", "diffuseintensity", "kdiffuse", "matdiffuse"): (_KD,),
+     "diffusecoeff", "diffusefactor", "diffuseintensity", "kdiffuse", "matdiffuse", "rd",
+     "rdiffuse", "diffusereflectance", "diffusereflection"): (_KD,),
     ("specular", "specularstrength", "ks", "materialspecular", "specularcoefficient",
      "specularcoeff", "specularfactor", "specularintensity", "specstrength", "spec",
-     "specularcolor", "specularcolour", "kspecular", "matspecular"): (_KS,),
+     "specularcolor", "specularcolour", "kspecular", "matspecular", "rs", "rspecular",
+     "specularreflectance", "specularreflection"): (_KS,),
     ("shininess", "shine", "shininessfactor", "materialshininess", "specularexponent",
      "specexponent", "exponent", "specularpower", "specpower", "ns", "gloss", "glossiness",
-     "phongexponent", "shininessexponent", "specularshininess", "matshininess"): (_H,),
+     "phongexponent", "shininessexponent", "specularshininess", "matshininess", "h",
+     "specularsize"): (_H,),
     ("objectid",): ("objectId",),
     ("lightcount", "lightscount", "numlights", "numlight", "nlights", "numberoflights",
      "lightnum", "lightsnum", "lightnumber", "nooflights", "numoflights", "countlights",
      "activelights", "lightsused", "numpointlights", "pointlightcount", "nrlights",
-     "nroflights", "nrpointlights", "lightsnumber"): (_COUNT,),
+     "nroflights", "nrpointlights", "lightsnumber", "nol", "lightsarraysize",
+     "lightarraysize", "lightssize", "numberlights"): (_COUNT,),
     ("specularmodel",): ("specularModel",),
     ("unlitmaterial",): ("unlitMaterial",),
     ("lightintensity", "intensity", "lightstrength", "lightpower", "lightsintensity"): (_LC, ONE),
@@ -321,13 +330,16 @@ NAMES: dict[str, tuple[str, ...]] = _words({
 LIGHT_MEMBERS: dict[str, tuple[tuple[str, int | None], ...]] = {
     w: options for words, options in (
         (("pos", "position", "location", "loc", "p", "worldpos", "positionworld",
-          "worldposition", "lightpos", "lightposition", "origin", "center", "centre", "point"),
+          "worldposition", "lightpos", "lightposition", "origin", "center", "centre", "point",
+          "worldspacepos", "worldspaceposition", "poswor", "posworld", "wspos", "wsposition"),
          ((_LP, None),)),
         (("color", "colour", "col", "c", "rgb", "lightcolor", "lightcolour", "radiance"),
          ((_LC, None),)),
         (("diffuse", "specular", "intensity", "power", "strength", "energy", "brightness"),
          ((_LC, None), (ONE, None))),
-        (("ambient",), ((ONE, None),)),
+        # a light's own ambient (lights[0].ambient · objectColor): the material's ambient
+        (("ambient", "ambientstrength", "ambientintensity", "ambientcolor", "ambientcolour"),
+         ((_KA, None), (ONE, None))),
         (("attenuation", "att", "atten", "falloff"), ((_LA, None),)),
         (("constant", "kc", "constantattenuation", "attconstant", "attenuationconstant",
           "const"), ((_LA, 0),)),
@@ -343,6 +355,19 @@ _COUNT_ROLE = re.compile(
     r"|(?:point)?lights?(?:count|num|number|n|nr|nb|amount|total|size|len|length|used"
     r"|active))$")
 _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
+
+
+def _light_member(word: str) -> tuple[tuple[str, int | None], ...]:
+    """A light's member whose name is not in :data:`LIGHT_MEMBERS`, by the words in it
+    (``worldSpacePos``, ``posWorld``, ``diffuseColour``)."""
+    n = normalise(word)
+    if re.search(r"pos|loc|coord|place", n):
+        return ((_LP, None),)
+    if re.search(r"col|rgb", n):
+        return ((_LC, None),)
+    if "att" in n:
+        return ((_LA, None),)
+    return ()
 
 
 def normalise(word: str, attribute: bool = False) -> str:
@@ -488,8 +513,12 @@ def feed_for(inp: ActiveInput, aliases: Mapping[str, Sequence[str]]) -> tuple[Fe
     why: str | None = None
     if len(parts) > 1 or (inp.block is not None and _is_light(inp.block)):
         base, index = parts[-2] if len(parts) > 1 else (inp.block or "", None)
+        # a member of a struct inside a light (pointLights[0].attenuation.constant): the light
+        outer = next((p for p in reversed(parts[:-2]) if _is_light(p[0])), None)
+        if not _is_light(base) and outer is not None:
+            base, index = outer
         if _is_light(base):  # a member of a light: which property, of which light
-            options = LIGHT_MEMBERS.get(normalise(leaf), ())
+            options = LIGHT_MEMBERS.get(normalise(leaf), ()) or _light_member(leaf)
             shape = inp.shape
             for source, comp in options:
                 element = (index or 0) if source in LIGHT_INPUTS else None
@@ -539,7 +568,8 @@ def attribute_roles(attrs: Sequence[ActiveInput], aliases: Mapping[str, Sequence
         if hit is not None:
             rules[hit] = rule
         found[role] = hit
-    by_loc = {a.location: a.name for a in attrs}
+    by_loc = {a.location: a.name for a in attrs
+              if a.shape is not None and a.shape[0] == "f" and a.shape[2] in (3, 4)}
     pos, nrm = found["position"], found["normal"]
     if pos is None and by_loc.get(0) is not None and by_loc[0] != nrm:
         pos = by_loc[0]
@@ -617,16 +647,58 @@ class Writer:
         out = np.zeros((self.input.array, self.size))
         if count:
             out[:count] = _reshape(elems[:count], scols, srows, self.cols, self.rows)
-        typed: NDArray[Any]
-        if self.kind == "f":
-            typed = out.astype(np.float32)
-        elif self.kind == "b":
-            typed = (out != 0).astype(np.int32)
-        else:
-            ints = np.rint(np.clip(out, -2.0**31, 2.0**31 - 1))
-            typed = (np.maximum(ints, 0).astype(np.uint32) if self.kind == "u"
-                     else ints.astype(np.int32))
-        return typed
+        return self.typed(out)
+
+    def typed(self, out: NDArray[np.float64]) -> NDArray[Any]:
+        return _typed(out, self.kind)
+
+
+def _typed(out: NDArray[np.float64], kind: str) -> NDArray[Any]:
+    """``(array, components)`` float64 values in a scalar ``kind`` (f, i, u, b)."""
+    typed: NDArray[Any]
+    if kind == "f":
+        typed = out.astype(np.float32)
+    elif kind == "b":
+        typed = (out != 0).astype(np.int32)
+    else:
+        ints = np.rint(np.clip(out, -2.0**31, 2.0**31 - 1))
+        typed = (np.maximum(ints, 0).astype(np.uint32) if kind == "u"
+                 else ints.astype(np.int32))
+    return typed
+
+
+class ConstantWriter:
+    """A value written once into one active input (an attribute's stand-in aside): a
+    constant the experiment chose (``1``, an enum's value, attenuation ``(1, 0, 0)``), or the
+    input's own bytes as the program was linked (its GLSL initializer, else 0). ``value``
+    fills every component given (a scalar broadcast, ``w = 1`` as for a source); ``elements``
+    (None: all) says which elements of an array get it, the others 0."""
+
+    def __init__(self, inp: ActiveInput, uniform: moderngl.Uniform | None,
+                 block: BlockData | None, value: Sequence[float] | None = None,
+                 elements: int | None = None, raw: bytes | None = None) -> None:
+        self.input, self.uniform, self.block = inp, uniform, block
+        self.value, self.elements, self.raw = value, elements, raw
+
+    def write(self, _data: bytes = b"") -> None:
+        shape = self.input.shape
+        assert shape is not None
+        kind, cols, rows = shape
+        if self.raw is not None and self.uniform is not None:
+            self.uniform.write(self.raw)
+            return
+        out = np.zeros((self.input.array, cols * rows))
+        if self.value is not None:
+            v = np.asarray(self.value, np.float64).reshape(1, -1)
+            n = self.input.array if self.elements is None else min(self.elements,
+                                                                    self.input.array)
+            out[:n] = (np.eye(cols, rows).reshape(1, -1) if cols > 1  # a matrix: identity
+                       else _reshape(v, 1, v.shape[1], 1, rows))
+        typed = _typed(out, kind)
+        if self.block is not None:
+            self.block.put(self.input, typed)
+        elif self.uniform is not None:
+            self.uniform.write(typed.tobytes())
 
 
 def _reshape(elems: NDArray[np.float64], scols: int, srows: int, cols: int, rows: int
@@ -705,6 +777,19 @@ class Binding:
     attributes: tuple[str | None, str | None]
     #: canonical input → the whole uniform it feeds by name (the first; for checks)
     uniforms: dict[str, moderngl.Uniform]
+    #: every uniform and block member by name: what a later feed writes into
+    slots: dict[str, Slot] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Slot:
+    """An active uniform or block member and where its bytes go; ``initial``: a uniform's
+    bytes as linked (its GLSL initializer, else zeros)."""
+
+    input: ActiveInput
+    uniform: moderngl.Uniform | None
+    block: BlockData | None
+    initial: bytes = b""
 
 
 def bind(ctx: moderngl.Context, glo: moderngl.Program,
@@ -716,9 +801,15 @@ def bind(ctx: moderngl.Context, glo: moderngl.Program,
     rows: list[Row] = []
     for a in attrs:
         role = "position" if a.name == pos else "normal" if a.name == nrm else None
+        if role is None:  # uv, tangent, colour: GL's current value, the same for every vertex
+            rows.append(Row(a.name, a.kind, a.type, a.array, None, EXTRA_ATTRIBUTE, "constant",
+                            "no vertex data of this kind: every vertex gets (0, 0, 0, 1)",
+                            a.label))
+            continue
         rows.append(Row(a.name, a.kind, a.type, a.array, None, role, attr_rules.get(a.name),
-                        "" if role else "no vertex data matches", a.label))
+                        "", a.label))
     writers: dict[str, list[Writer]] = {}
+    slots: dict[str, Slot] = {}
     uniforms: dict[tuple[int, str], moderngl.Uniform] = {}
     blocks: list[BlockData] = []
     rule_rank = {"alias": 0, "name": 1, "role": 2}
@@ -726,7 +817,14 @@ def bind(ctx: moderngl.Context, glo: moderngl.Program,
     def add(inp: ActiveInput, uniform: moderngl.Uniform | None,
             block: BlockData | None) -> None:
         feed, why = feed_for(inp, aliases)
+        initial = uniform.read() if uniform is not None else b""
+        slots[inp.name] = Slot(inp, uniform, block, initial)
         if feed is None:
+            if initial.strip(b"\0") and inp.shape is not None:  # the GLSL initializer stays
+                rows.append(Row(inp.name, inp.kind, inp.type, inp.array, inp.block,
+                                INITIALIZER, "initializer",
+                                f"= {_format_value(uniform, inp)}", inp.label))
+                return
             rows.append(Row(inp.name, inp.kind, inp.type, inp.array, inp.block, None, None,
                             why, inp.label))
             return
@@ -765,7 +863,18 @@ def bind(ctx: moderngl.Context, glo: moderngl.Program,
     for (_, source), u in sorted(uniforms.items(), key=lambda kv: kv[0][0]):
         by_source.setdefault(source, u)
     return Binding(tuple(rows), {k: tuple(v) for k, v in writers.items()}, tuple(blocks),
-                   frozenset(reads), (pos, nrm), by_source)
+                   frozenset(reads), (pos, nrm), by_source, slots)
+
+
+def _format_value(uniform: moderngl.Uniform | None, inp: ActiveInput) -> str:
+    """An input's value as the driver holds it: ``(0.3, 0.3, 1)``, ``2``."""
+    if uniform is None or inp.shape is None:
+        return "?"
+    kind = inp.shape[0]
+    vals = np.frombuffer(uniform.read(), np.float32 if kind == "f" else
+                         np.uint32 if kind == "u" else np.int32)
+    text = [f"{float(v):.4g}" for v in vals[:16]]
+    return text[0] if len(text) == 1 else "(" + ", ".join(text) + ")"
 
 
 # ---- for the grader -----------------------------------------------------------------------

@@ -4,15 +4,30 @@ alias table, then normalised names, then roles by type)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import moderngl
 
-from ..errors import ShaderError
 from ..glsl import ProgramSpec, Source, compile_error, expand, shader_dir
-from .binding import MV, MVP, VP, BlockData, Row, bind, binding_rows, unfed
+from .binding import (
+    ATTRIBUTES,
+    MV,
+    MVP,
+    ONE,
+    PRODUCTS,
+    VP,
+    BlockData,
+    ConstantWriter,
+    Feed,
+    Row,
+    Slot,
+    Writer,
+    bind,
+    binding_rows,
+    unfed,
+)
 
 __all__ = ["Program", "binding_rows", "build_program", "unfed"]
 
@@ -38,6 +53,8 @@ class Program:
     blocks: tuple[BlockData, ...] = field(default=(), repr=False)
     #: canonical inputs the program reads: directly, inside a product, or as a member
     reads: frozenset[str] = field(default=frozenset(), repr=False)
+    #: every uniform and block member by name (what :meth:`feed` writes into)
+    slots: Mapping[str, Slot] = field(default_factory=dict, repr=False)
     #: the products the renderer computes for this program: per camera (VP), per draw (MVP, MV)
     per_camera: bool = field(default=False, init=False, repr=False)
     per_draw: bool = field(default=False, init=False, repr=False)
@@ -56,6 +73,39 @@ class Program:
         its declared size, or zero-padded when an array holds more elements than given."""
         for w in self.writers.get(canonical, ()):
             w.write(data)
+
+    def feed(self, names: Sequence[str], feeds: Sequence[Feed | ConstantWriter | None],
+             row: Callable[[Row], Row]) -> None:
+        """Feed the inputs ``names`` anew, each by its ``feeds`` entry: a source (a
+        :class:`~.binding.Feed`, written by the renderer from now on), a constant (written
+        now), or None (its bytes as linked: its initializer, else 0); ``row`` makes each
+        one's new row of the binding table from its old one. Nothing else changes; the
+        next render re-uploads (``owner`` forgotten)."""
+        gone = {id(self.slots[n].input) for n in names}
+        writers = {src: tuple(w for w in ws if id(getattr(w, "input", None)) not in gone)
+                   for src, ws in self.writers.items()}
+        for name, f in zip(names, feeds, strict=True):
+            slot = self.slots[name]
+            if isinstance(f, Feed):
+                writers[f.source] = (*writers.get(f.source, ()),
+                                     Writer(slot.input, f, slot.uniform, slot.block))
+            elif isinstance(f, ConstantWriter):
+                f.write()
+            else:
+                ConstantWriter(slot.input, slot.uniform, slot.block, None,
+                               raw=slot.initial or None).write()
+        if ONE in writers:
+            for w in writers.pop(ONE):
+                w.write(b"\0\0\x80?")  # float32 1.0
+        self.writers = {k: v for k, v in writers.items() if v}
+        self.reads = frozenset(s for src in self.writers for s in (PRODUCTS.get(src) or (src,))
+                               ) | {r for r in ("position", "normal")
+                                    if self.attributes[ATTRIBUTES.index(r)]}
+        self.per_camera = VP in self.writers
+        self.per_draw = MVP in self.writers or MV in self.writers
+        wanted = set(names)
+        self.binding = tuple(row(r) if r.input in wanted else r for r in self.binding)
+        self.owner = None
 
     def has(self, canonical: str) -> bool:
         """Whether the program reads ``canonical`` (as itself, inside a combined matrix, or
@@ -132,10 +182,7 @@ def build_program(ctx: moderngl.Context, spec: ProgramSpec, fragment_override: s
         raise compile_error(stage, msg, stage_src, spec) from None
     b = bind(ctx, glo, aliases)
     pos, nrm = b.attributes
-    unknown = sorted(int(m.location) for n in glo
-                     if isinstance(m := glo[n], moderngl.Attribute) and n not in (pos, nrm))
-    if unknown:
-        raise ShaderError(f"{spec.vertex}: inputs at locations {unknown}; only 0 (position) "
-                          "and 1 (normal) are provided")
+    # attributes beyond position and normal (uv, tangent, colour) get no buffer: GL's
+    # current value, (0, 0, 0, 1) for every vertex; the binding table lists them
     return Program(spec, glo, (pos, nrm), b.uniforms, (vs, fs), binding=b.rows,
-                   writers=b.writers, blocks=b.blocks, reads=b.reads)
+                   writers=b.writers, blocks=b.blocks, reads=b.reads, slots=b.slots)

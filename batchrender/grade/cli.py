@@ -83,7 +83,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"batchrender grade: {e}", file=sys.stderr)
         return EXIT_USAGE
     bad = [t for t in timings if t.outcome != "graded"]
+    # a folder none of whose items ran (no scene and nothing to pair, a path leading out)
+    ungraded = [r.student for r in results
+                if r.items and all(i.status == "not_run" for i in r.items)]
     print(f"graded {len(results)} submissions; {len(bad)} hit a limit or failed; "
+          + (f"{len(ungraded)} could not be graded at all ({', '.join(ungraded[:5])}"
+             f"{' …' if len(ungraded) > 5 else ''}); " if ungraded else "")
           + (f"{unseen}; " if unseen else "")
           + f"summary: {args.out / 'summary.csv'}, page: {args.out / 'index.html'}")
-    return EXIT_FAILED if bad else EXIT_OK
+    return EXIT_FAILED if bad or ungraded else EXIT_OK

@@ -31,6 +31,10 @@ H_RANGE = (0.0, 10.0)
 H_STEPS = 40
 #: student levels at or above this are clamped by the 8-bit store: left out of the fit
 SATURATED = 254.5
+#: an ambient below this in every channel is none; one that neither reading (grey, times
+#: the colour) explains within this (scaled by its size) is a colour of its own
+NO_AMBIENT = 0.005
+OWN_AMBIENT = 0.02
 
 
 @dataclass(frozen=True)
@@ -52,10 +56,15 @@ class Fit:
         """``("grey", g)`` or ``("colour", a)``: which reading of the three ambient
         coefficients explains them better (grey: k_c = g; colour: k_c = a·colour_c)."""
         k = self.ambient
+        if float(k.max()) < NO_AMBIENT:
+            return "none", 0.0
         g = float(k.mean())
         c = np.asarray(colour, np.float64)
         a = float(k @ c / (c @ c)) if float(c @ c) > 0 else 0.0
-        return ("grey", g) if np.abs(k - g).sum() <= np.abs(k - a * c).sum() else ("colour", a)
+        grey, col = float(np.abs(k - g).sum()), float(np.abs(k - a * c).sum())
+        if min(grey, col) > OWN_AMBIENT * (1.0 + 5.0 * float(k.max())):
+            return "own", float(k.max())  # a colour of its own: vec3(0.1, 0.05, 0.0)
+        return ("grey", g) if grey <= col else ("colour", a)
 
     def describe(self, colour: NDArray[np.float64]) -> str:
         """One line a teacher reads: "ambient 0.10 grey, diffuse 1.00, specular 1.00,
@@ -64,8 +73,10 @@ class Fit:
         d = self.diffuse
         diffuse = (f"diffuse {_triple(d)}" if float(d.max() - d.min()) <= 0.01
                    else f"diffuse colour {_triple(d * np.asarray(colour, np.float64))}")
-        parts = [f"ambient {v:.2f} {'grey' if kind == 'grey' else 'times the colour'}",
-                 diffuse, f"specular {_triple(self.specular)}"]
+        ambient = {"none": "no ambient", "own": f"ambient colour {_triple(self.ambient)}",
+                   "grey": f"ambient {v:.2f} grey",
+                   "colour": f"ambient {v:.2f} times the colour"}[kind]
+        parts = [ambient, diffuse, f"specular {_triple(self.specular)}"]
         if float(self.specular.max()) > 0.0:
             h = self.shininess
             parts.append(f"h ≈ {h:.0f}" if h >= 10 else f"h ≈ {h:.2g}")
@@ -82,9 +93,12 @@ class Fit:
 
 
 def _triple(v: NDArray[np.float64]) -> str:
+    def one(x: float) -> str:
+        return f"{x:.2f}" if x <= 100 else "> 100"  # a coefficient past any shader's: the fit's
+
     if float(v.max() - v.min()) <= 0.01:
-        return f"{float(v.mean()):.2f}"
-    return "(" + ", ".join(f"{float(x):.2f}" for x in v) + ")"
+        return one(float(v.mean()))
+    return "(" + ", ".join(one(float(x)) for x in v) + ")"
 
 
 def _nnls_normal(ata: NDArray[np.float64], atb: NDArray[np.float64],

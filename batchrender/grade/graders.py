@@ -16,6 +16,7 @@ graded in the rubric's own scene, its files paired by role (:mod:`batchrender.gr
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 from collections.abc import Sequence
@@ -28,7 +29,7 @@ from numpy.typing import NDArray
 
 from ..errors import BatchrenderError, SceneError, ShaderError
 from ..frame_check import BodyMeasure, FrameChecker
-from ..gl.binding import binding_rows, unfed
+from ..gl.binding import binding_rows
 from ..gl.programs import Program
 from ..gl.resources import Gpu
 from ..glsl import CompileError, ProgramSpec
@@ -49,7 +50,7 @@ from ..scene import (
     validate_scene,
 )
 from ..sizes import parse_size, size_key
-from . import files, fit, probes
+from . import experiment, files, fit, probes
 from .results import Finding, ItemResult, one_line
 from .rubric import (
     ATTRIBUTE_INPUTS,
@@ -67,6 +68,12 @@ THUMBNAIL_SIDE = 240
 MAX_LISTED = 5  #: findings said for one list of a scene's problems
 MAX_EVIDENCE = 100  #: of the rest, kept in the last one's evidence
 EVIDENCE_HEIGHT = 240  #: frames of every size at one height: a body keeps its size
+PRESENT = 0.02  #: a fitted coefficient above this: the term is there
+STRAY_PIXELS = 50  #: pixels of a highlight the model cannot place, beyond which it is one
+#: a shader that reads the colour: its fitted diffuse differs between channels by at most
+#: this fraction of its largest (a strength times the colour)
+DIFFUSE_SPREAD = 0.1
+SCALE_CHANGE = 2.0  #: a fitted highlight's strength or shininess changing by this factor
 
 
 def is_escape(message: str) -> bool:
@@ -119,6 +126,8 @@ class Context:
         self.rubric, self.gpu, self.meshes, self.root = rubric, gpu, meshes, root
         self._references: dict[str, probes.Shot] = {}
         self._bases: dict[str, probes.Bases] = {}
+        #: program → what the experiment decided for its open inputs (None: none open)
+        self.settled: dict[ProgramSpec, experiment.Outcome | None] = {}
 
     def text(self, message: str) -> str:
         """A message with the submission's folder removed (files relative to it), whether
@@ -142,14 +151,17 @@ class Context:
         return hit
 
     def reference(self, probe: str, shader: str, variant: MaterialVariant, size: str,
-                  uniform: bool = False) -> probes.Shot:
+                  uniform: bool = False, behind: bool = False) -> probes.Shot:
         """The reference shader's render of a probe (``uniform``: its
-        :func:`~batchrender.grade.probes.uniform_scales` variant), rendered once."""
-        key = json.dumps([probe, shader, variant.overrides(), size, uniform], sort_keys=True)
+        :func:`~batchrender.grade.probes.uniform_scales` variant; ``behind``: with the
+        light behind the body, :func:`~batchrender.grade.probes.light_behind`), once."""
+        key = json.dumps([probe, shader, variant.overrides(), size, uniform, behind],
+                         sort_keys=True)
         hit = self._references.get(key)
         if hit is None:
             data = probes.probe_dict(self.rubric, probe, shader, variant)
             data = (probes.uniform_scales(data) or data) if uniform else data
+            data = probes.light_behind(data) if behind else data
             hit = self._references[key] = probes.render_probe(self.gpu, self.meshes, data,
                                                               self.root, size)
         return hit
@@ -521,6 +533,12 @@ def _prepare(ctx: Context, sub: Submission, item: MatchItem | LeakItem,
     if body.spec in sub.broken:
         r.status, r.reason = "not_run", f"{sub.compile_failure(body.spec)} (see compile_error)"
         return None
+    outcome = _settle(ctx, sub, body)
+    if outcome is not None:
+        r.measures["binding_experiment"] = {
+            "renders": outcome.renders, "score": outcome.score,
+            "decided": {o.key: o.choice.label if o.choice else None for o in outcome.decided},
+            "not_tried": outcome.skipped}
     missing = missing_inputs(sub.programs[body.spec], item.requires)
     if fitted(missing):  # coefficients written into the shader: fitted, not failed
         missing = [m for m in missing if m not in TERM_INPUTS]
@@ -529,11 +547,56 @@ def _prepare(ctx: Context, sub: Submission, item: MatchItem | LeakItem,
                                          missing))
     program = sub.programs[body.spec]
     r.bindings = binding_rows(program)
-    for message in unfed(program):
+    for message, names in unfed_groups(program):
         r.findings.append(Finding("unfed_input", item.id,
                                   f"{body.vertex} + {body.fragment}: {message}",
-                                  {"shader": f"{body.vertex} + {body.fragment}"}))
+                                  {"shader": f"{body.vertex} + {body.fragment}",
+                                   "inputs": names[:MAX_EVIDENCE], "count": len(names)}))
     return body, missing
+
+
+def _settle(ctx: Context, sub: Submission, body: Body) -> experiment.Outcome | None:
+    """The body's program's inputs the names leave open, decided by experiment on the
+    rubric's first match probe (once per program in this worker)."""
+    if body.spec in ctx.settled:
+        return ctx.settled[body.spec]
+    item = next((i for i in ctx.rubric.items if isinstance(i, MatchItem)), None)
+    out = None
+    if item is not None:
+        programs = [sub.programs[body.spec]]
+        with contextlib.suppress(ShaderError):  # the id pass: the same vertex stage's inputs
+            programs.append(ctx.gpu.program(body.spec, "id.frag"))
+        size = experiment.SIZE
+        data = probes.probe_dict(ctx.rubric, item.probe, _student_shader(body),
+                                 MaterialVariant())
+        out = experiment.settle(
+            programs, lambda: probes.render_probe(ctx.gpu, ctx.meshes, data, sub.base, size),
+            ctx.bases(item.probe, item.reference, size),
+            ctx.reference(item.probe, item.reference, MaterialVariant(), size).covered,
+            experiment.expected(ctx.rubric.probes[item.probe].get("materials", {})))
+    ctx.settled[body.spec] = out
+    return out
+
+
+_INDEX = re.compile(r"\[\d+\]")
+
+
+def unfed_groups(program: Program) -> list[tuple[str, list[str]]]:
+    """The unfed inputs as findings' messages: one per input, or one for the same member of
+    every element of an array (``lights[i].range``, 100 of them), with the names."""
+    groups: dict[str, list[Any]] = {}
+    for row in program.unfed:
+        groups.setdefault(_INDEX.sub("[i]", row.input), []).append(row)
+    out = []
+    for key, rows in groups.items():
+        if len(rows) == 1:
+            out.append((rows[0].message, [rows[0].input]))
+            continue
+        first = rows[0]
+        out.append((f"{key} ({first.type}, {len(rows)} elements: {rows[0].input} … "
+                    f"{rows[-1].input}) {'were' if len(rows) > 1 else 'was'} left at 0: "
+                    f"{first.note or 'no input matches'}", [r.input for r in rows]))
+    return out
 
 
 #: the material's coefficients; a shader that does not read one of them has it written in
@@ -563,7 +626,16 @@ def grade_match(ctx: Context, sub: Submission, item: MatchItem) -> ItemResult:
     ref = ctx.reference(item.probe, item.reference, item.material, item.size)
     c = probes.compare(student, ref, item.tolerance)
     tol = item.tolerance
+    tinted = None
+    if (not c.ok and c.geometry_ok and item.fitted.highlight == "either"
+            and _term(item.material) == "the specular term"):
+        # a highlight times the object's colour is the student's choice here as well
+        tinted = probes.compare(student, _tinted(ref, ctx, item), item.tolerance)
+        if tinted.ok:
+            c = tinted
     r.measures = c.measures(tol)
+    if tinted is not None and tinted.ok:
+        r.measures["highlight_tinted"] = True
     r.images = {"submission": student.rgb, "reference": ref.rgb,
                 "difference": probes.difference_image(c)}
     labels = list(r.images)
@@ -577,6 +649,11 @@ def grade_match(ctx: Context, sub: Submission, item: MatchItem) -> ItemResult:
             "check how the vertex shader uses modelMatrix, viewMatrix and projectionMatrix",
             {"pixels": c.coverage_diff, "fraction": c.coverage_fraction,
              "tolerance": tol.coverage, "where": probes.region(c.only_one)}, labels))
+    why_open = _open_inputs_text(sub.programs[body.spec])
+    if not c.shading_ok and why_open:
+        _not_judged(r, f"{term} differs from the reference, and {why_open}: the difference "
+                    "may be the grader's")
+        return r
     if not c.shading_ok:
         uniform = _agrees_with_uniform_scale(ctx, sub, item, data) if c.geometry_ok else None
         why = ("; it agrees once the probe's non-uniform scale is made uniform, so the "
@@ -598,6 +675,15 @@ def grade_match(ctx: Context, sub: Submission, item: MatchItem) -> ItemResult:
             labels))
     _verdict(r, c.ok and not missing)
     return r
+
+
+def _tinted(ref: probes.Shot, ctx: Context, item: MatchItem) -> probes.Shot:
+    """The reference's specular image times the probe material's colour, per channel."""
+    mats: dict[str, Any] = ctx.rubric.probes[item.probe].get("materials", {})
+    first: dict[str, Any] = next(iter(mats.values()), {})
+    colour = np.asarray(first.get("color", [1, 1, 1]), np.float64)
+    rgb = np.clip(np.rint(ref.rgb.astype(np.float64) * colour[None, None, :]), 0, 255)
+    return probes.Shot(rgb.astype(np.uint8), ref.covered)
 
 
 @dataclass
@@ -634,8 +720,12 @@ def _unexplained(f: fit.Fit, student: probes.Shot, bases: probes.Bases, term: st
                  pixel: int) -> tuple[NDArray[np.bool_], int]:
     """Where ``term`` shows and the fit misses it by more than ``pixel`` levels, and how
     many pixels ``term`` shows on."""
+    highlight = (float(f.specular.max()) * np.clip(bases.specular, 0, 1)
+                 ** max(f.shininess, 1.0) * 255.0 > pixel)
     shows = {"ambient": bases.unlit & student.covered,
-             "diffuse": student.covered & (bases.diffuse.max(axis=2) > 1.0 / 255.0),
+             # where the diffuse shows and the highlight does not: the specular item's own
+             "diffuse": student.covered & (bases.diffuse.max(axis=2) > 1.0 / 255.0)
+             & ~highlight,
              "specular": student.covered
              & (np.clip(bases.specular, 0, 1) ** max(f.shininess, 1.0) > 16.0 / 255.0)}[term]
     return shows & (np.abs(f.residual).max(axis=2) > pixel), int(shows.sum())
@@ -657,8 +747,15 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
         ctx.rubric, item.probe, item.reference, MaterialVariant())) is not None
     j = _judge_fit(ctx, sub, item, body, term, uniform=term == "ambient" and has_scales)
     uniform_ok: bool | None = None
-    if term != "ambient" and has_scales and not j.ok(tol.budget):
-        uniform_ok = _judge_fit(ctx, sub, item, body, term, uniform=True).ok(tol.budget)
+    ju = None
+    if term != "ambient" and has_scales and (not j.ok(tol.budget) or term == "specular"):
+        ju = _judge_fit(ctx, sub, item, body, term, uniform=True)
+        uniform_ok = ju.ok(tol.budget) if not j.ok(tol.budget) else None
+    # written-in coefficients do not change with the body's scale; a highlight whose fitted
+    # strength or shininess does (a factor of SCALE_CHANGE) is not the lecture's: the
+    # normal's length enters it (reflect() with the interpolated, unnormalised normal)
+    unsteady = (ju is not None and _changes(j.fit, ju.fit)
+                and float(j.fit.specular.max()) > PRESENT)
     # a highlight that is off only under the non-uniform scale while the same render's
     # diffuse is explained: the normals point right, only their interpolation between
     # vertices differs (normalised in the vertex shader too, as many templates do), which
@@ -680,17 +777,52 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
     r.images = {"submission": j.student.rgb, "model": _model_image(j.student.rgb, f),
                 "residual": probes.residual_image(f.residual, j.bad)}
     labels = list(r.images)
-    present = float(coefficient.max()) > 0.02
+    present = float(coefficient.max()) > PRESENT
     deviations = _deviations(item, term, f, colour)
     for text in deviations:
         r.findings.append(Finding("deviation", item.id, f"{body.fragment}: {text} (fitted: "
                                   f"{model['model']})", {"fitted": model}, labels))
-    if not present:
+    program = sub.programs[body.spec]
+    stray = _stray_highlight(j, tol.pixel) if term == "specular" and not present else 0
+    tinted = (term == "diffuse" and present and program.has("materialColor")
+              and float(f.diffuse.max()) > 0
+              and float(f.diffuse.max() - f.diffuse.min()) > DIFFUSE_SPREAD * float(
+                  f.diffuse.max()))
+    if not present and not stray:
+        why = _open_inputs_text(program)
+        if why:  # an input nothing feeds may be the term's: nothing to conclude
+            _not_judged(r, f"no {term} term reached the probe's image, and {why}: whether "
+                        f"{body.fragment} has one cannot be told")
+            return r
         r.findings.append(Finding(
             "mismatch", item.id,
             f"no {term} term in {body.fragment}: the fitted model ({model['model']}) has none "
             "(its coefficients are written into the shader, so its image was fitted)",
             {"fitted": model, "agrees_with_uniform_scale": uniform_ok}, labels))
+    elif stray:
+        r.findings.append(Finding(
+            "mismatch", item.id,
+            f"the highlight of {body.fragment} is not where the lecture's reflection puts it: "
+            f"{stray} pixels are brighter than the fitted model ({model['model']}) by more "
+            f"than {tol.pixel} levels, where the reference has no highlight (red in the "
+            "residual): is the view vector from the camera's position to the point?",
+            {"fitted": model, "stray_pixels": stray, "agrees_with_uniform_scale": uniform_ok},
+            labels))
+    elif unsteady and ju is not None:
+        r.findings.append(Finding(
+            "mismatch", item.id,
+            f"the highlight of {body.fragment} changes with the body's scale: the fitted model "
+            f"is {model['model']} under the probe's non-uniform scale and "
+            f"{ju.fit.describe(colour)} with it made uniform, where written-in coefficients "
+            "stay the same: is the normal normalised (per fragment) before reflect()?",
+            {"fitted": model, "fitted_uniform_scale": ju.fit.as_dict(colour)}, labels))
+    elif tinted:
+        r.findings.append(Finding(
+            "mismatch", item.id,
+            f"the diffuse term of {body.fragment} is not a strength times the material's "
+            f"colour: its fitted colour is {fit._triple(f.diffuse * colour)} where the "
+            f"material's is {fit._triple(colour)} (is the colour applied twice, or not at "
+            "all?)", {"fitted": model}, labels))
     elif not judged_ok:
         where, why = body.fragment, ""
         if uniform_ok:
@@ -707,8 +839,28 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
             f"{tol.budget:.2%}; red in the residual){why}",
             {"fitted": model, "where": probes.region(j.bad),
              "agrees_with_uniform_scale": uniform_ok}, labels))
-    _verdict(r, present and judged_ok and not missing and not deviations)
+    _verdict(r, present and not stray and not tinted and not unsteady and judged_ok
+             and not missing and not deviations)
     return r
+
+
+def _changes(a: fit.Fit, b: fit.Fit) -> bool:
+    """Whether two fits of the same shader's highlight differ by more than SCALE_CHANGE in
+    its strength or its shininess."""
+    sa, sb = float(a.specular.max()), float(b.specular.max())
+    if min(sa, sb) <= PRESENT:
+        return max(sa, sb) > PRESENT
+    ha, hb = max(a.shininess, 1.0), max(b.shininess, 1.0)
+    return max(sa / sb, sb / sa) > SCALE_CHANGE or max(ha / hb, hb / ha) > SCALE_CHANGE
+
+
+def _stray_highlight(j: _Judged, pixel: int) -> int:
+    """Pixels lit beyond the fitted model by more than ``2 · pixel`` levels where the
+    reference's specular base is 0 or small: a highlight the model cannot place."""
+    over = j.student.covered & (j.fit.residual.max(axis=2) > 2 * pixel)
+    elsewhere = np.clip(j.bases.specular, 0, 1) ** 40 < 16.0 / 255.0
+    n = int((over & elsewhere).sum())
+    return n if n > STRAY_PIXELS else 0
 
 
 def _deviations(item: MatchItem, term: str, f: fit.Fit,
@@ -719,7 +871,9 @@ def _deviations(item: MatchItem, term: str, f: fit.Fit,
     if term == "ambient" and want.ambient != "either":
         kind, _ = f.ambient_kind(colour)
         if kind != want.ambient:
-            out.append(f"the ambient term is {'grey' if kind == 'grey' else 'the colour'}; "
+            said = {"grey": "grey", "colour": "the colour", "none": "absent",
+                    "own": "a colour of its own"}[kind]
+            out.append(f"the ambient term is {said}; "
                        f"the rubric asks for {'grey' if want.ambient == 'grey' else 'the colour'}")
     if term == "specular" and want.shininess is not None:
         lo, hi = want.shininess
@@ -759,16 +913,77 @@ def _verdict(r: ItemResult, ok: bool) -> None:
 
 # ---- check 2: no specular on the unlit side ---------------------------------------------------
 def grade_leak(ctx: Context, sub: Submission, item: LeakItem) -> ItemResult:
+    """The unlit side of the probe's sphere, rendered twice: under the rubric's light and with
+    the light behind the sphere (:func:`~batchrender.grade.probes.light_behind`, where a
+    leak shows at any shininess). It passes only where a specular term is measured to reach
+    the lit side of the same render: a leak check on a shader no highlight reaches proves
+    nothing (not judged)."""
     r = _result(item)
     prep = _prepare(ctx, sub, item, r)
     if prep is None:
         return r
     body, missing = prep
     data = probes.probe_dict(ctx.rubric, item.probe, _student_shader(body), item.material)
-    student = probes.render_probe(ctx.gpu, ctx.meshes, data, sub.base, item.size)
     ref = ctx.reference(item.probe, item.role, item.material, item.size)
+    leaks = [_leak(ctx, sub, item, data, behind) for behind in (False, True)]
+    (student, inner, ambient, leak), (student_b, inner_b, ambient_b, leak_b) = leaks
+    # the rubric's own light where it shows a leak; else the light behind the rim
+    worst = leaks[0] if int(leaks[0][3].sum()) > item.budget_pixels else leaks[1]
+    w_student, w_inner, w_ambient, w_leak = worst
+    n = int(w_leak.sum())
+    n_unlit = int(w_inner.sum())
+    where = probes.region(w_leak)
+    level = (w_student.rgb.astype(np.int16) - w_ambient[None, None, :]).max(axis=2)
+    light = "the rubric's light" if worst is leaks[0] else "the light behind the sphere"
+    reached = _specular_reaches(ctx, item, student)
+    r.measures = {"unlit_pixels": int(inner.sum()), "leaking_pixels": int(leak.sum()),
+                  "own_ambient": [int(x) for x in ambient],
+                  "leaking_fraction": int(leak.sum()) / int(inner.sum()) if inner.any() else 0.0,
+                  "behind": {"unlit_pixels": int(inner_b.sum()),
+                             "leaking_pixels": int(leak_b.sum()),
+                             "own_ambient": [int(x) for x in ambient_b]},
+                  "brightest": int(level[w_leak].max()) if n else 0, "where": where,
+                  "specular_on_lit_side": reached, "level": item.level, "erode": item.erode,
+                  "budget_pixels": item.budget_pixels}
+    r.images = {"submission": student.rgb, "reference": ref.rgb,
+                "where": probes.leak_image(student.rgb, inner, leak)}
+    if worst is leaks[1] and leak_b.any():  # the leak only the light behind shows
+        r.images["behind_where"] = probes.leak_image(student_b.rgb, inner_b, leak_b)
+    if n > item.budget_pixels:
+        box = where.get("bbox")
+        r.findings.append(Finding(
+            "leak", item.id,
+            f"specular light on the unlit side ({body.fragment}, probe '{item.probe}', "
+            f"{light}): {n} pixels ({n / n_unlit:.1%} of the unlit side) are brighter than "
+            f"{item.level} levels above the shader's own ambient "
+            f"{tuple(int(x) for x in w_ambient)}, up to {r.measures['brightest']}, around "
+            f"pixel {where.get('centroid')} (box {box}; red in "
+            f"'{'where' if worst is leaks[0] else 'behind_where'}'): specular must be 0 "
+            "where N·L < 0", {k: v for k, v in r.measures.items() if k != "behind"},
+            list(r.images)))
+        _verdict(r, False)
+        return r
+    if n_unlit == 0 or not reached:
+        why = _open_inputs_text(sub.programs[body.spec])
+        _not_judged(r, ("no unlit pixels to judge" if n_unlit == 0 else
+                        f"no specular term reached the lit side of {body.fragment} on the "
+                        "probe, so the unlit side shows nothing either way"
+                        + (f"; {why}" if why else " (see phong_specular)")))
+        return r
+    _verdict(r, not missing)
+    return r
+
+
+def _leak(ctx: Context, sub: Submission, item: LeakItem, data: dict[str, Any], behind: bool
+          ) -> tuple[probes.Shot, NDArray[np.bool_], NDArray[np.int16], NDArray[np.bool_]]:
+    """The student's render of the leak probe (``behind``: the light behind the sphere), its
+    eroded unlit region (where the reference's diffuse is exactly 0), its own ambient there
+    and the pixels that leak."""
+    scene = probes.light_behind(data) if behind else data
+    student = probes.render_probe(ctx.gpu, ctx.meshes, scene, sub.base, item.size)
     lit = ctx.reference(item.probe, item.role,
-                        MaterialVariant(ambient=0.0, diffuse=1.0, specular=0.0), item.size)
+                        MaterialVariant(ambient=0.0, diffuse=1.0, specular=0.0), item.size,
+                        behind=behind)
     # unlit: a body, and the reference's diffuse term exactly 0 there (N·L ≤ 0)
     unlit = lit.covered & (lit.rgb.max(axis=2) == 0)
     inner = probes.erode(unlit, item.erode)
@@ -776,30 +991,29 @@ def grade_leak(ctx: Context, sub: Submission, item: LeakItem) -> ItemResult:
     # common value on the unlit side (a constant; a leak covers only part of it)
     ambient = _own_ambient(student.rgb, inner)
     level = (student.rgb.astype(np.int16) - ambient[None, None, :]).max(axis=2)
-    leak = inner & (level > item.level)
-    n = int(leak.sum())
-    n_unlit = int(inner.sum())
-    where = probes.region(leak)
-    r.measures = {"unlit_pixels": n_unlit, "leaking_pixels": n,
-                  "own_ambient": [int(x) for x in ambient],
-                  "leaking_fraction": n / n_unlit if n_unlit else 0.0,
-                  "brightest": int(level[leak].max()) if n else 0, "where": where,
-                  "level": item.level, "erode": item.erode, "budget_pixels": item.budget_pixels}
-    r.images = {"submission": student.rgb, "reference": ref.rgb,
-                "where": probes.leak_image(student.rgb, inner, leak)}
-    ok = n <= item.budget_pixels and n_unlit > 0
-    if n > item.budget_pixels:
-        box = where.get("bbox")
-        r.findings.append(Finding(
-            "leak", item.id,
-            f"specular light on the unlit side ({body.fragment}, probe '{item.probe}'): "
-            f"{n} pixels ({r.measures['leaking_fraction']:.1%} of the unlit hemisphere) are "
-            f"brighter than {item.level} levels above the shader's own ambient "
-            f"{tuple(int(x) for x in ambient)}, up to {r.measures['brightest']}, around "
-            f"pixel {where.get('centroid')} (box {box}; red in 'where'): specular must be 0 "
-            "where N·L < 0", r.measures, list(r.images)))
-    _verdict(r, ok and not missing)
-    return r
+    return student, inner, ambient, inner & (level > item.level)
+
+
+def _specular_reaches(ctx: Context, item: LeakItem, student: probes.Shot) -> bool:
+    """Whether a specular term shows on the lit side of the student's leak-probe render:
+    the lecture's model fitted to it (:mod:`.fit`, the probe's own bases) has one."""
+    bases = ctx.bases(item.probe, item.role, item.size)
+    f = fit.fit(student.rgb, student.covered, bases.diffuse, bases.specular)
+    return float(f.specular.max()) > PRESENT
+
+
+def _open_inputs_text(program: Program) -> str:
+    """The inputs nothing feeds, said once for a not-judged reason ("" if none)."""
+    groups = unfed_groups(program)
+    if not groups:
+        return ""
+    names = [names[0] if len(names) == 1 else _INDEX.sub("[i]", names[0])
+             for _, names in groups]
+    return f"{', '.join(names[:5])}{' …' if len(names) > 5 else ''} found no feed"
+
+
+def _not_judged(r: ItemResult, reason: str) -> None:
+    r.status, r.score, r.reason = "not_judged", 0.0, reason
 
 
 def _own_ambient(rgb: NDArray[np.uint8], unlit: NDArray[np.bool_]) -> NDArray[np.int16]:

@@ -81,6 +81,56 @@ def uniform_scales(data: dict[str, Any]) -> dict[str, Any] | None:
     return out if changed else None
 
 
+#: the rim probe's field of view (degrees): the camera close on the sphere's rim
+RIM_FOV = 10.0
+
+
+def light_behind(data: dict[str, Any]) -> dict[str, Any]:
+    """The probe scene seen close on its first body's rim (a unit sphere under a translate
+    and a uniform scale), with its first light on the line from the camera past the rim
+    point, as far from it as the light was from the body.
+
+    A specular term without the N·L guard lights the unlit side where R·V > 0. There
+    R·V = 2(N·L)(N·V) − L·V < −L·V: it nears 1 only where the light is nearly opposite the
+    view and N·V or N·L nearly 0 — at the rim, seen from this light. The band where an
+    unguarded highlight of shininess h shows is thin (R·V ≈ 1 − 2(N·V)²), so the camera
+    looks at the rim through a narrow field of view: at h = 60 the leak covers hundreds of
+    pixels, where the rubric's own view (L·V ≈ −0.64 at the centre) shows it only at a low
+    h (docs/grading.md). The scene unchanged when its body is not such a sphere."""
+    out = copy.deepcopy(data)
+    cam, lights, objs = out.get("camera", {}), out.get("lights", []), out.get("objects", [])
+    if not lights or not objs:
+        return out
+    centre, radius = np.zeros(3), 1.0
+    for step in objs[0].get("transform", []):
+        if "translate" in step:
+            centre = centre + np.asarray(step["translate"], np.float64)
+        elif "scale" in step and isinstance(step["scale"], int | float):
+            radius *= float(step["scale"])
+        else:
+            return out
+    eye = np.asarray(cam.get("eye", [0, 0, 0]), np.float64)
+    up = np.asarray(cam.get("up", [0, 1, 0]), np.float64)
+    to_eye = eye - centre
+    dist = float(np.linalg.norm(to_eye))
+    if dist <= radius:
+        return out
+    e = to_eye / dist
+    u = up - e * float(up @ e)
+    if float(np.linalg.norm(u)) == 0.0:
+        return out
+    u /= float(np.linalg.norm(u))
+    k = radius / dist  # the tangent point from the eye, towards the camera's up
+    rim = centre + radius * (k * e + np.sqrt(1.0 - k * k) * u)
+    ray = rim - eye
+    ray /= float(np.linalg.norm(ray))
+    far = float(np.linalg.norm(np.asarray(lights[0]["position"], np.float64) - centre))
+    lights[0]["position"] = [float(x) for x in rim + ray * max(far, radius)]
+    cam["target"] = [float(x) for x in rim]
+    cam["fov_y"] = RIM_FOV
+    return out
+
+
 def render_probe(gpu: Gpu, meshes: MeshLibrary, data: dict[str, Any], base_dir: Path,
                  size: str) -> Shot:
     """Render a probe scene dict whose relative shader paths are inside ``base_dir``."""

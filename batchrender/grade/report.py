@@ -26,12 +26,13 @@ from typing import Any
 import numpy as np
 
 from ..output import atomic_write, write_json, write_png
-from .results import CODES, Image, SubmissionResult, rounded
+from .results import CODES, NEEDS_TEACHER, Image, SubmissionResult, rounded
 from .rubric import Rubric
 
 RESERVED = {"index.html", "summary.csv", "timing.json"}
 _LABEL = re.compile(r"[^A-Za-z0-9_.-]+")
 GAP = 6
+PAGE_FINDINGS = 8  #: findings shown per item on a student's page (report.json has all)
 
 
 def _file(item: str, label: str) -> str:
@@ -67,6 +68,7 @@ def submission_dict(res: SubmissionResult, rubric: Rubric, rubric_name: str,
         "rubric": {"title": rubric.title, "file": rubric_name},
         "score": rounded(res.score),
         "max": rounded(res.max_points),
+        "needs_teacher": res.needs_teacher,
         "findings": [f.as_dict() for f in res.findings],
         "items": [i.as_dict(files.get(i.id, {})) for i in res.items],
         "objects": res.objects,
@@ -109,10 +111,14 @@ def write_class(out_dir: Path, results: Sequence[SubmissionResult], rubric: Rubr
     for r in results:
         by = {i.id: i for i in r.items}
         w.writerow([r.student, f"{r.score:g}", f"{r.max_points:g}",
-                    *(f"{by[k].score:g}" if k in by else "" for k in ids),
+                    *(_cell(by[k].score, by[k].status) if k in by else "" for k in ids),
                     " ".join(dict.fromkeys(f.code for f in r.all_findings()))])
     atomic_write(out_dir / "summary.csv", buf.getvalue().encode())
     atomic_write(out_dir / "index.html", class_page(results, rubric, rubric_name).encode())
+
+
+def _cell(score: float, status: str) -> str:
+    return NEEDS_TEACHER if status == "not_judged" else f"{score:g}"
 
 
 _STYLE = """
@@ -124,6 +130,7 @@ th { background: #eee; cursor: pointer; user-select: none; white-space: nowrap; 
 th.sorted-asc::after { content: " ▲"; } th.sorted-desc::after { content: " ▼"; }
 td.pass { background: #d8f3d8; } td.fail { background: #f8d4d4; }
 td.not_run { background: #e6e6e6; color: #666; }
+td.not_judged { background: #fff2c4; color: #664; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 img.thumb { display: block; max-width: 160px; max-height: 120px; }
 .codes { font-family: ui-monospace, monospace; font-size: 12px; color: #933; }
@@ -180,9 +187,10 @@ def class_page(results: Sequence[SubmissionResult], rubric: Rubric, rubric_name:
                 cells.append('<td data-sort="-1"></td>')
                 continue
             tip = "; ".join(f.message for f in it.findings) or it.reason or it.status
-            mark = {"pass": "✓", "fail": "✗", "not_run": "–"}[it.status]
+            mark = {"pass": "✓", "fail": "✗", "not_run": "–", "not_judged": "?"}[it.status]
+            shown = NEEDS_TEACHER if it.status == "not_judged" else f"{it.score:g}"
             cells.append(f'<td class="{it.status} num" data-sort="{it.score:g}" '
-                         f'title="{_e(tip)}">{mark} {it.score:g}</td>')
+                         f'title="{_e(tip)}">{mark} {shown}</td>')
         codes = " ".join(dict.fromkeys(f.code for f in r.all_findings()))
         cells.append(f'<td class="codes" data-sort="{_e(codes)}">{_e(codes)}</td>')
         rows.append("<tr>" + "".join(cells) + "</tr>")
@@ -208,11 +216,15 @@ def student_page(data: dict[str, Any]) -> str:
         parts.append("<h2>The submission</h2>")
         parts += [_finding(f) for f in data["findings"]]
     for it in data["items"]:
-        mark = {"pass": "✓ passed", "fail": "✗ failed", "not_run": "– not run"}[it["status"]]
+        mark = {"pass": "✓ passed", "fail": "✗ failed", "not_run": "– not run",
+                "not_judged": f"? not judged, {NEEDS_TEACHER}"}[it["status"]]
         parts.append(f'<div class="item"><h3>{_e(it["id"])}: {mark}, {it["score"]:g} of '
                      f'{it["points"]:g} points</h3><div class="muted">{_e(it["title"])}'
                      + (f" — {_e(it['reason'])}" if it["reason"] else "") + "</div>")
-        parts += [_finding(f) for f in it["findings"]]
+        parts += [_finding(f) for f in it["findings"][:PAGE_FINDINGS]]
+        if len(it["findings"]) > PAGE_FINDINGS:
+            parts.append(f'<div class="muted">… and {len(it["findings"]) - PAGE_FINDINGS} more '
+                         "findings in report.json</div>")
         fitted = it["measures"].get("fitted")
         if fitted:
             parts.append(f'<div class="muted">fitted model: {_e(fitted["model"])}</div>')

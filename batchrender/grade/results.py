@@ -46,7 +46,10 @@ CODES: dict[str, str] = {
     "render_error": "the scene could not be rendered at some size",
 }
 
-Status = Literal["pass", "fail", "not_run"]
+#: not_judged: the probe did not exercise what the item checks (no light reached the shader,
+#: an input found no feed): neither points nor a fail; the pages say "needs a teacher"
+Status = Literal["pass", "fail", "not_run", "not_judged"]
+NEEDS_TEACHER = "needs a teacher"
 Image = NDArray[np.uint8]  #: (H, W, 3) uint8, top row first
 
 
@@ -96,7 +99,7 @@ class ItemResult:
     findings: list[Finding] = field(default_factory=list)
     measures: dict[str, Any] = field(default_factory=dict)  #: the numbers behind the verdict
     images: dict[str, Image] = field(default_factory=dict)  #: label → pixels
-    reason: str | None = None  #: why an item was not run
+    reason: str | None = None  #: why an item was not run, or not judged
     #: the graded program's binding table (batchrender.gl.binding.binding_rows), if any
     bindings: list[dict[str, Any]] | None = None
 
@@ -127,6 +130,11 @@ class SubmissionResult:
     @property
     def max_points(self) -> float:
         return float(sum(i.points for i in self.items))
+
+    @property
+    def needs_teacher(self) -> list[str]:
+        """The items the grader could not judge (ids)."""
+        return [i.id for i in self.items if i.status == "not_judged"]
 
     def all_findings(self) -> list[Finding]:
         return self.findings + [f for i in self.items for f in i.findings]
