@@ -472,7 +472,13 @@ def test_conversions() -> None:
 @pytest.mark.parametrize(("name", "gl_type", "fed_by"), [
     ("u_Lights[2].linear", 0x1406, "lightAttenuation[2].y"),  # LearnOpenGL's c, l, q
     ("light.constant", 0x1406, "lightAttenuation[0].x"),
-    ("light.ambient", 0x8B51, "constant 1"),
+    ("light.ambient", 0x8B51, "materialAmbient"),  # lights[0].ambient · objectColor (D12)
+    ("pointLights[0].attenuation.quadratic", 0x1406, "lightAttenuation[0].z"),  # nested (D2)
+    ("pointLights[0].worldSpacePos", 0x8B51, "lightPosition[0]"),  # D4
+    ("r_s", 0x1406, "materialSpecular"),  # the course's notation (D2)
+    ("material.rd", 0x8B51, "materialDiffuse"),
+    ("transformationMatrix", 0x8B5C, "modelMatrix"),  # D11
+    ("nol", 0x1404, "lightCount"),
     ("light.diffuse", 0x8B51, "lightColor[0]"),
     ("pointLights[1].position", 0x8B52, "lightPosition[1]"),  # a vec4: w = 1
     ("u_Lights[0].Intensity", 0x1406, "constant 1"),

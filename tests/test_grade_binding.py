@@ -222,7 +222,12 @@ MODEL_RENAMED = VERT.replace("modelMatrix", "transformationMatrix")
 #: every item not listed passes
 STUDENTS: dict[str, dict[str, Any]] = {
     "base": {"files": {}, "verdicts": {}},
-    "d01_uv": {"files": {"lit.vert": UV_VERT}, "verdicts": {}},
+    # the uv reaches the fragment shader, so the driver keeps the attribute active
+    "d01_uv": {"files": {"lit.vert": UV_VERT, "phong.frag": phong(
+        ("in vec3 worldNormal;", "in vec3 worldNormal;\nin vec2 vUv;"),
+        ("    fragColor = vec4(ambient + diffuse + specular, 1.0);",
+         "    if (vUv.x > 2.0) ambient = vec3(1.0, 0.0, 1.0);  // never: uv is in [0, 1]\n"
+         "    fragColor = vec4(ambient + diffuse + specular, 1.0);"))}, "verdicts": {}},
     "d02_course": {"files": {"phong.frag": course()}, "verdicts": {}},
     "d03_unguarded": {"files": {"phong.frag": course(guard="")},
                       "verdicts": {"wrong_side": "fail"}},
@@ -259,11 +264,19 @@ STUDENTS: dict[str, dict[str, Any]] = {
                           "verdicts": {"wrong_side": "fail"}},
     "d15_ambient_colour_written": {"files": {"phong.frag": written(
         ambient="vec3(0.1, 0.05, 0.0)")}, "verdicts": {}},
+    # D10: the eye at the origin in world space (a misplaced highlight); no ambient at all
+    "d10_eye_at_origin": {"files": {"phong.frag": written().replace(
+        "normalize(cameraPosition - worldPos)", "normalize(-worldPos)").replace(
+        "uniform vec3 cameraPosition;\n", "")}, "verdicts": {"phong_specular": "fail"}},
+    "d10_no_ambient": {"files": {"phong.frag": written(ambient="vec3(0.0)")},
+                       "verdicts": {"phong_ambient": "fail"}},
 }
 
 
-def _write_class(root: Path) -> None:
+def _write_class(root: Path, only: tuple[str, ...] = ()) -> None:
     for student, spec in STUDENTS.items():
+        if only and student not in only:
+            continue
         d = root / student
         d.mkdir(parents=True)
         files = {"lit.vert": VERT, "constant.frag": CONSTANT, "lambert.frag": LAMBERT,
@@ -305,3 +318,105 @@ def test_each_item_gets_the_teachers_verdict(graded: Path, student: str, item: s
     assert got["status"] == want, (student, item, got["reason"], _brief(got),
                                    rep["findings"][:2], got["measures"].get("fitted"))
     assert got["score"] == (POINTS[item] if want == "pass" else 0)
+
+
+def _items(out: Path, student: str) -> dict[str, dict[str, Any]]:
+    return {i["id"]: i for i in _report(out, student)["items"]}
+
+
+@pytest.mark.gl
+def test_d01_the_extra_attribute_is_listed_not_refused(graded: Path) -> None:
+    rep = _report(graded, "d01_uv")
+    assert not [f for f in rep["findings"] if f["code"] == "compile_error"]
+    rows = {b["input"]: b for b in _items(graded, "d01_uv")["phong_ambient"]["bindings"]}
+    assert rows["uv"]["fed_by"] == "constant (0, 0, 0, 1)"
+
+
+@pytest.mark.gl
+def test_d02_the_enum_and_the_notation_are_bound(graded: Path) -> None:
+    rows = {b["input"]: b for b in _items(graded, "d02_course")["phong_diffuse"]["bindings"]}
+    assert rows["pointLights[0].type"]["fed_by"] == "2"
+    assert rows["pointLights[0].type"]["rule"] == "experiment"
+    assert "by experiment" in rows["pointLights[0].type"]["note"]
+    assert rows["pointLights[0].attenuation.constant"]["fed_by"] == "lightAttenuation[0].x"
+    assert (rows["r_a"]["fed_by"], rows["r_d"]["fed_by"], rows["r_s"]["fed_by"]) == (
+        "materialAmbient", "materialDiffuse", "materialSpecular")
+    # an opaque name is decided by experiment: the specular strength reaches the shader,
+    # so the missing guard shows
+    leak = _items(graded, "d03_opaque_rs")["wrong_side"]
+    assert [f["code"] for f in leak["findings"]] == ["leak"]
+
+
+@pytest.mark.gl
+def test_d08_an_arrays_unfed_members_are_one_finding(graded: Path) -> None:
+    for item in ("phong_ambient", "phong_diffuse", "phong_specular", "wrong_side"):
+        unfed = [f for f in _items(graded, "d08_lights100")[item]["findings"]
+                 if f["code"] == "unfed_input"]
+        assert len(unfed) == 1, (item, unfed)
+        assert unfed[0]["evidence"]["count"] == 100
+        assert "lights[i].mask" in unfed[0]["message"]
+
+
+@pytest.mark.gl
+def test_d09_an_initializer_is_kept_not_unfed(graded: Path) -> None:
+    item = _items(graded, "d09_initializer")["phong_ambient"]
+    assert not item["findings"], item["findings"]
+    rows = {b["input"]: b for b in item["bindings"]}
+    assert rows["tint"]["fed_by"] == "its GLSL initializer"
+    assert rows["tint"]["note"] == "= (0.3, 0.3, 1)"
+
+
+@pytest.mark.gl
+def test_d10_d15_messages_say_what_the_evidence_shows(graded: Path) -> None:
+    spec = _items(graded, "d10_eye_at_origin")["phong_specular"]
+    messages = " ".join(f["message"] for f in spec["findings"])
+    assert "not where the lecture's reflection puts it" in messages, messages
+    assert "no specular term" not in messages
+    # one coefficient, one name, in every item
+    models = {i: it["measures"]["fitted"]["model"] for i, it in
+              _items(graded, "d10_no_ambient").items() if "fitted" in it["measures"]}
+    assert len(models) == 3 and all(m.startswith("no ambient") for m in models.values()), models
+    models = {i: it["measures"]["fitted"]["model"] for i, it in
+              _items(graded, "d15_ambient_colour_written").items()
+              if "fitted" in it["measures"]}
+    assert all(m.startswith("ambient colour (0.10, 0.05, 0.00)") for m in models.values()), (
+        models)
+
+
+@pytest.mark.gl
+def test_d13_the_colour_twice_is_named(graded: Path) -> None:
+    item = _items(graded, "d13_colour_twice")["phong_diffuse"]
+    assert any("applied twice" in f["message"] for f in item["findings"]), item["findings"]
+
+
+def test_not_judged_is_neither_points_nor_a_fail(tmp_path: Path) -> None:
+    """An item the probe could not exercise: "needs a teacher" on the pages and in
+    summary.csv, no points, and the class's outputs say which (report.py's own writers)."""
+    from batchrender.grade.report import write_class, write_submission
+    from batchrender.grade.results import ItemResult, SubmissionResult
+
+    res = SubmissionResult("s", "s", items=[
+        ItemResult("phong_ambient", "a", 1, "pass", 1.0),
+        ItemResult("wrong_side", "w", 2, "not_judged", 0.0,
+                   reason="no specular term reached the lit side")])
+    write_submission(tmp_path, res, RUBRIC)
+    write_class(tmp_path, [res], RUBRIC)
+    rep = json.loads((tmp_path / "s" / "report.json").read_text())
+    assert rep["needs_teacher"] == ["wrong_side"] and rep["score"] == 1
+    row = (tmp_path / "summary.csv").read_text().splitlines()[1].split(",")
+    header = (tmp_path / "summary.csv").read_text().splitlines()[0].split(",")
+    assert row[header.index("wrong_side")] == "needs a teacher"
+    assert "needs a teacher" in (tmp_path / "index.html").read_text()
+    assert "not judged, needs a teacher" in (tmp_path / "s" / "index.html").read_text()
+
+
+@pytest.mark.gl
+def test_a_folder_not_graded_at_all_exits_non_zero(tmp_path: Path) -> None:
+    from batchrender import cli
+
+    subs = tmp_path / "class"
+    (subs / "empty").mkdir(parents=True)
+    (subs / "empty" / "notes.md").write_text("nothing to grade\n")
+    _write_class(subs, only=("base",))  # one graded student next to it
+    assert cli.main(["grade", str(subs), "--out", str(tmp_path / "out"), "--workers", "1",
+                     "-q"]) == 1

@@ -181,14 +181,19 @@ def test_link_error_is_a_shader_error(gpu: Any, tmp_path: Path) -> None:
 
 
 @pytest.mark.gl
-def test_input_at_location_2_is_refused(gpu: Any, tmp_path: Path) -> None:
+def test_an_attribute_beyond_position_and_normal_gets_a_constant(gpu: Any,
+                                                                 tmp_path: Path) -> None:
+    """A uv at location 2 (issue 19, D1): no vertex data, so GL's current value (0, 0, 0, 1)
+    for every vertex, listed in the binding table; not a compile error."""
     vs = write(tmp_path, "uv.vert", "#version 330 core\nlayout(location = 0) in vec3 position;\n"
                "layout(location = 2) in vec2 uv;\nout vec2 vUv;\n"
                "void main() { vUv = uv; gl_Position = vec4(position, 1.0); }\n")
     fs = write(tmp_path, "uv.frag", "#version 330 core\nin vec2 vUv;\nout vec4 fragColor;\n"
                "void main() { fragColor = vec4(vUv, 0.0, 1.0); }\n")
-    assert shader_error(gpu, ProgramSpec(vs, fs, (), tmp_path)) == (
-        f"{vs}: inputs at locations [2]; only 0 (position) and 1 (normal) are provided")
+    program = gpu.program(ProgramSpec(vs, fs, (), tmp_path))
+    rows = {r.input: r for r in program.binding}
+    assert rows["uv"].fed_by == "constant (0, 0, 0, 1)" and rows["uv"].rule == "constant"
+    assert program.attributes == ("position", None) and not program.unfed
 
 
 @pytest.mark.gl

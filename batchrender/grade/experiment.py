@@ -25,7 +25,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..gl.binding import LIGHT_INPUTS, MV, MVP, ONE, SOURCES, VP, ConstantWriter, Feed, Row
+from ..gl.binding import (
+    LIGHT_INPUTS,
+    MV,
+    MVP,
+    ONE,
+    PRODUCTS,
+    SOURCES,
+    VP,
+    ConstantWriter,
+    Feed,
+    Row,
+)
 from ..gl.programs import Program
 from . import fit, probes
 
@@ -109,6 +120,7 @@ def open_inputs(program: Program) -> list[Open]:
     and unsure ones (a scalar broadcast into a vector: ``ambientColor`` fed the ambient
     strength), grouped by array pattern."""
     groups: dict[str, Open] = {}
+    fed = {r.fed_by for r in program.binding}
     for r in program.binding:
         if r.kind not in ("uniform", "block member") or r.input not in program.slots:
             continue
@@ -116,8 +128,11 @@ def open_inputs(program: Program) -> list[Open]:
         shape = slot.input.shape
         if shape is None:
             continue
-        unsure = (r.fed_by is not None and "broadcast" in r.note and shape[2] > 1
-                  and r.rule != RULE)
+        # a scalar broadcast into a vector (ambientColor fed the ambient strength); a
+        # product whose factors the shader also takes (a model matrix called MVP)
+        unsure = r.rule != RULE and r.fed_by is not None and (
+            ("broadcast" in r.note and shape[2] > 1)
+            or (r.fed_by in PRODUCTS and bool(fed & set(PRODUCTS[r.fed_by]))))
         if r.fed_by is not None and not unsure:
             continue
         cands = _candidates(shape)

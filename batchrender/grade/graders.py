@@ -73,6 +73,7 @@ STRAY_PIXELS = 50  #: pixels of a highlight the model cannot place, beyond which
 #: a shader that reads the colour: its fitted diffuse differs between channels by at most
 #: this fraction of its largest (a strength times the colour)
 DIFFUSE_SPREAD = 0.1
+RIM_COVERAGE = 0.02  #: the rim render is judged where the body covers what the reference's does
 SCALE_CHANGE = 2.0  #: a fitted highlight's strength or shininess changing by this factor
 
 
@@ -751,11 +752,6 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
     if term != "ambient" and has_scales and (not j.ok(tol.budget) or term == "specular"):
         ju = _judge_fit(ctx, sub, item, body, term, uniform=True)
         uniform_ok = ju.ok(tol.budget) if not j.ok(tol.budget) else None
-    # written-in coefficients do not change with the body's scale; a highlight whose fitted
-    # strength or shininess does (a factor of SCALE_CHANGE) is not the lecture's: the
-    # normal's length enters it (reflect() with the interpolated, unnormalised normal)
-    unsteady = (ju is not None and _changes(j.fit, ju.fit)
-                and float(j.fit.specular.max()) > PRESENT)
     # a highlight that is off only under the non-uniform scale while the same render's
     # diffuse is explained: the normals point right, only their interpolation between
     # vertices differs (normalised in the vertex shader too, as many templates do), which
@@ -765,6 +761,11 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
         dbad, dn = _unexplained(j.fit, j.student, j.bases, "diffuse", tol.pixel)
         interpolation = dn > 0 and int(dbad.sum()) / dn <= tol.budget
     judged_ok = j.ok(tol.budget) or interpolation
+    # written-in coefficients do not change with the body's scale; a highlight whose fitted
+    # strength or shininess does (a factor of SCALE_CHANGE) is not the lecture's: the
+    # normal's length enters it (reflect() with the interpolated, unnormalised normal)
+    unsteady = (term == "specular" and ju is not None and judged_ok
+                and _changes(j.fit, ju.fit) and float(j.fit.specular.max()) > PRESENT)
     f, colour = j.fit, j.bases.colour
     coefficient = {"ambient": f.ambient, "diffuse": f.diffuse, "specular": f.specular}[term]
     model = f.as_dict(colour)
@@ -808,14 +809,6 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
             "residual): is the view vector from the camera's position to the point?",
             {"fitted": model, "stray_pixels": stray, "agrees_with_uniform_scale": uniform_ok},
             labels))
-    elif unsteady and ju is not None:
-        r.findings.append(Finding(
-            "mismatch", item.id,
-            f"the highlight of {body.fragment} changes with the body's scale: the fitted model "
-            f"is {model['model']} under the probe's non-uniform scale and "
-            f"{ju.fit.describe(colour)} with it made uniform, where written-in coefficients "
-            "stay the same: is the normal normalised (per fragment) before reflect()?",
-            {"fitted": model, "fitted_uniform_scale": ju.fit.as_dict(colour)}, labels))
     elif tinted:
         r.findings.append(Finding(
             "mismatch", item.id,
@@ -839,6 +832,14 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
             f"{tol.budget:.2%}; red in the residual){why}",
             {"fitted": model, "where": probes.region(j.bad),
              "agrees_with_uniform_scale": uniform_ok}, labels))
+    if unsteady and ju is not None and not r.findings:
+        r.findings.append(Finding(
+            "mismatch", item.id,
+            f"the highlight of {body.fragment} changes with the body's scale: the fitted model "
+            f"is {model['model']} under the probe's non-uniform scale and "
+            f"{ju.fit.describe(colour)} with it made uniform, where written-in coefficients "
+            "stay the same: is the normal normalised (per fragment) before reflect()?",
+            {"fitted": model, "fitted_uniform_scale": ju.fit.as_dict(colour)}, labels))
     _verdict(r, present and not stray and not tinted and not unsteady and judged_ok
              and not missing and not deviations)
     return r
@@ -987,6 +988,10 @@ def _leak(ctx: Context, sub: Submission, item: LeakItem, data: dict[str, Any], b
     # unlit: a body, and the reference's diffuse term exactly 0 there (N·L ≤ 0)
     unlit = lit.covered & (lit.rgb.max(axis=2) == 0)
     inner = probes.erode(unlit, item.erode)
+    if behind and int((student.covered ^ lit.covered).sum()) > RIM_COVERAGE * max(
+            int(lit.covered.sum()), 1):
+        inner = np.zeros_like(inner)  # the body is not where the reference has it (a
+        # projection of the shader's own): its unlit side there is not the reference's
     # only the student's own ambient may show there: its level per channel is the most
     # common value on the unlit side (a constant; a leak covers only part of it)
     ambient = _own_ambient(student.rgb, inner)
