@@ -457,6 +457,9 @@ def test_conversions() -> None:
     lights = f32([[1, 2, 3], [4, 5, 6]])
     assert values(0x8B51, "lightPosition", lights, element=1)[0] == [4, 5, 6]
     assert values(0x8B51, "lightPosition", lights, element=2)[0] == [0, 0, 0]  # no light 2
+    # a light the scene does not have is switched off: attenuation (1, 0, 0), not 1/0
+    assert values(0x1406, "lightAttenuation", lights, element=2, component=0)[0] == [1]
+    assert values(0x8B51, "lightAttenuation", lights, array=3)[0][6:] == [1, 0, 0]
     assert values(0x1406, "lightAttenuation", lights, element=1, component=2)[0] == [6]
     assert values(0x8B51, "lightPosition", lights, array=3)[0] == [1, 2, 3, 4, 5, 6, 0, 0, 0]
     m4 = np.arange(16, dtype=np.float32).tobytes()  # column-major

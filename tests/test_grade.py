@@ -35,7 +35,9 @@ from batchrender.grade.rubric import (
 
 CLASS = ROOT / "tests" / "submissions"
 SECRET = "TOP-SECRET-7f3a: the exam answers"
-TIME_LIMIT = 8.0  # seconds: a normal submission needs 1–4 s here, the endless loop minutes
+# seconds: a normal submission needs 2–6 s here on idle cores, up to 15 s on 2 cores shared
+# by a dozen processes; the endless loop needs minutes
+TIME_LIMIT = 30.0
 
 #: student → {item: (status, {finding codes})}; submission-level findings under None
 EXPECTED: dict[str, dict[str | None, tuple[str, set[str]]]] = {

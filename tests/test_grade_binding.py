@@ -267,7 +267,10 @@ STUDENTS: dict[str, dict[str, Any]] = {
     # D10: the eye at the origin in world space (a misplaced highlight); no ambient at all
     "d10_eye_at_origin": {"files": {"phong.frag": written().replace(
         "normalize(cameraPosition - worldPos)", "normalize(-worldPos)").replace(
-        "uniform vec3 cameraPosition;\n", "")}, "verdicts": {"phong_specular": "fail"}},
+        "uniform vec3 cameraPosition;\n", "")},
+        # guarded, so a teacher passes wrong_side; but no highlight reaches the lit side of
+        # the probe (the eye inside the sphere): the grader cannot tell, and says so
+        "verdicts": {"phong_specular": "fail", "wrong_side": "not_judged"}},
     "d10_no_ambient": {"files": {"phong.frag": written(ambient="vec3(0.0)")},
                        "verdicts": {"phong_ambient": "fail"}},
 }
@@ -370,8 +373,9 @@ def test_d09_an_initializer_is_kept_not_unfed(graded: Path) -> None:
 def test_d10_d15_messages_say_what_the_evidence_shows(graded: Path) -> None:
     spec = _items(graded, "d10_eye_at_origin")["phong_specular"]
     messages = " ".join(f["message"] for f in spec["findings"])
-    assert "not where the lecture's reflection puts it" in messages, messages
-    assert "no specular term" not in messages
+    # the highlight is not where the lecture's model has it (here: barely in view at all)
+    assert ("not where the lecture's reflection puts it" in messages
+            or "where the lecture's model has it" in messages), messages
     # one coefficient, one name, in every item
     models = {i: it["measures"]["fitted"]["model"] for i, it in
               _items(graded, "d10_no_ambient").items() if "fitted" in it["measures"]}

@@ -100,6 +100,9 @@ SOURCES: dict[str, tuple[str, int, int]] = {
     ONE: ("f", 1, 1),
 }
 LIGHT_INPUTS = ("lightPosition", "lightColor", "lightAttenuation")
+#: a light the scene does not have, as an app switches it off: no colour, attenuation
+#: (1, 0, 0) — not (0, 0, 0), whose 1/0 would make the black light's term NaN
+PADDING: dict[str, tuple[float, ...]] = {"lightAttenuation": (1.0, 0.0, 0.0)}
 
 
 def _type_name(gl_type: int) -> str:
@@ -637,9 +640,12 @@ class Writer:
         n_src = raw.size // self.src_size
         elems = raw[: n_src * self.src_size].astype(np.float64).reshape(n_src, self.src_size)
         f = self.feed
+        pad = np.asarray(PADDING.get(f.source, np.zeros(self.src_size)), np.float64)
         if f.element is not None:
             elems = (elems[f.element: f.element + 1] if f.element < n_src
-                     else np.zeros((1, self.src_size)))
+                     else pad.reshape(1, -1))
+        elif f.source in PADDING and self.input.array > n_src:  # an array past the lights
+            elems = np.vstack([elems, np.tile(pad, (self.input.array - n_src, 1))])
         if f.component is not None:
             elems = elems[:, f.component: f.component + 1]
         _, scols, srows = self.src_shape

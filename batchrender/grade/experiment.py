@@ -42,11 +42,13 @@ from . import fit, probes
 
 SIZE = "320x240"  #: the experiment's renders (at 160x120 the highlight's fit is 10 % off)
 PIXEL = 16  #: levels: a pixel the model misses by more is unexplained
-MAX_RENDERS = 40  #: per program, the first render (the names' feeds) included
+MAX_RENDERS = 60  #: per program, the first render (the names' feeds) included
 RULE = "experiment"
+ABSENT = 0.5  #: a term of the probe's material the fit finds absent: its cost in the score
 #: sources never tried: the renderer's own bookkeeping
 _NOT_TRIED = {"objectId", "specularModel", "unlitMaterial", "lightCount"}
 _ELEMENT = re.compile(r"\[(\d+)\]")
+_COLOURISH = re.compile(r"col|amb|diff|spec|rgb|tint|albedo|intens|strength")
 
 
 @dataclass(frozen=True)
@@ -136,6 +138,8 @@ def open_inputs(program: Program) -> list[Open]:
         if r.fed_by is not None and not unsure:
             continue
         cands = _candidates(shape)
+        if _COLOURISH.search(r.input.lower()):  # a colour or strength is no point's position
+            cands = [c for c in cands if c.source not in ("lightPosition", "cameraPosition")]
         if not cands:
             continue
         key = _ELEMENT.sub("[i]", r.input)
@@ -171,12 +175,19 @@ def _feeds(program: Program, o: Open, c: Candidate) -> list[Feed | ConstantWrite
             out.append(Feed(c.source, RULE, element or 0))
         elif c.source is not None and c.source != ONE:
             out.append(Feed(c.source, RULE) if first else None)
-        elif c.value is not None and first:
+        elif c.value is not None and (first or _is_int(program, name)):
+            # an enum's value goes to every light (an unused one then is the same kind, with
+            # no colour); other constants to the first only
             slot = program.slots[name]
             out.append(ConstantWriter(slot.input, slot.uniform, slot.block, c.value))
         else:
             out.append(None)
     return out
+
+
+def _is_int(program: Program, name: str) -> bool:
+    shape = program.slots[name].input.shape
+    return shape is not None and shape[0] in "iu" and shape[1:] == (1, 1)
 
 
 def _apply(programs: Sequence[Program], o: Open, c: Candidate, note: str = "") -> None:
@@ -234,27 +245,41 @@ def settle(programs: Sequence[Program], render: Callable[[], probes.Shot],
 
     best = score()
     skipped: list[str] = []
-    for o in opens:
-        if renders + len(o.candidates) - 1 > MAX_RENDERS:
-            skipped.append(o.key)
-            continue
-        o.tried[o.current.label] = best
-        choice = o.current
-        for c in o.candidates:
-            if c.label == o.current.label:
+    # switches first (a bool, an enum): they gate what the others can show; a second pass
+    # for the inputs no candidate changed anything for the first time (behind a switch)
+    order = sorted(opens, key=lambda o: len(o.candidates))
+    passes: list[list[Open]] = [order, []]
+    for k, todo in enumerate(passes):
+        for o in todo:
+            if renders + len(o.candidates) - 1 > MAX_RENDERS:
+                if o.choice is None:
+                    skipped.append(o.key)
                 continue
-            _apply(programs, o, c)
-            s = score()
-            o.tried[c.label] = s
-            if s < best - 1e-4:
-                best, choice = s, c
-        o.choice = choice
+            current = o.choice or o.current
+            o.tried = {current.label: best}
+            choice = current
+            for c in o.candidates:
+                if c.label == current.label:
+                    continue
+                _apply(programs, o, c)
+                s = score()
+                o.tried[c.label] = s
+                if s < best - 1e-4:
+                    best, choice = s, c
+            o.choice = choice
+            _apply(programs, o, choice)
+            if k == 0 and max(o.tried.values()) - min(o.tried.values()) <= 1e-4:
+                passes[1].append(o)  # inert so far
+    for o in opens:
+        if o.choice is None:
+            continue
+        choice = o.choice
         runner = min((v for k, v in o.tried.items() if k != choice.label), default=None)
-        other = next((k for k, v in o.tried.items() if v == runner), "")
+        other = next((k for k, v in o.tried.items() if v == runner and k != choice.label), "")
         note = (f"by experiment: score {o.tried[choice.label]:.3f} fed {choice.label}"
                 + (f", {runner:.3f} fed {other}" if runner is not None else "")
                 + " (what the lecture's model leaves unexplained + 0.1 × its distance from "
-                "the probe's material)")
+                "the probe's material + 0.5 per absent term)")
         _apply(programs, o, choice, note)
     return Outcome(opens, best, renders, skipped)
 
@@ -265,5 +290,7 @@ def _score(shot: probes.Shot, bases: probes.Bases, covered_ref: NDArray[np.bool_
     off = shot.covered & (np.abs(f.residual).max(axis=2) > PIXEL)
     n = max(int(covered_ref.sum()), 1)
     unexplained = (int(off.sum()) + int((shot.covered ^ covered_ref).sum())) / n
-    return unexplained + 0.1 * distance(f, bases.colour, want)
+    absent = sum(float(v.max()) <= 0.005 for v, w in ((f.ambient, want["ambient"]),
+                 (f.diffuse, want["diffuse"]), (f.specular, want["specular"])) if w > 0)
+    return unexplained + 0.1 * distance(f, bases.colour, want) + ABSENT * absent
 

@@ -706,8 +706,9 @@ def _judge_fit(ctx: Context, sub: Submission, item: MatchItem, body: Body, term:
                uniform: bool) -> _Judged:
     """Render the student's shader on the probe (``uniform``: its uniform-scale variant) with
     its own coefficients, fit it, and find where the fit misses ``term``'s pixels."""
-    data = probes.probe_dict(ctx.rubric, item.probe, _student_shader(body),
-                             MaterialVariant())
+    # the item's material: the coefficients the shader does read isolate its term, the
+    # fit takes the written-in rest
+    data = probes.probe_dict(ctx.rubric, item.probe, _student_shader(body), item.material)
     if uniform:
         data = probes.uniform_scales(data) or data
     student = probes.render_probe(ctx.gpu, ctx.meshes, data, sub.base, item.size)
@@ -744,6 +745,13 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
     tol = item.tolerance
     term = next((t for t in ("ambient", "diffuse", "specular")
                  if (getattr(item.material, t) or 0) > 0), "ambient")
+    if "lightPosition" in missing:  # the light written in: said once, nothing to fit
+        _verdict(r, False)
+        return r
+    if term == "ambient" and not sub.programs[body.spec].has("lightPosition"):
+        _not_judged(r, f"the light is written into {body.fragment}, so the probe's unlit "
+                    "side (where the ambient is judged) is not the shader's")
+        return r
     has_scales = probes.uniform_scales(probes.probe_dict(
         ctx.rubric, item.probe, item.reference, MaterialVariant())) is not None
     j = _judge_fit(ctx, sub, item, body, term, uniform=term == "ambient" and has_scales)
@@ -785,7 +793,7 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
                                   f"{model['model']})", {"fitted": model}, labels))
     program = sub.programs[body.spec]
     stray = _stray_highlight(j, tol.pixel) if term == "specular" and not present else 0
-    tinted = (term == "diffuse" and present and program.has("materialColor")
+    tinted = (term == "diffuse" and present and judged_ok and program.has("materialColor")
               and float(f.diffuse.max()) > 0
               and float(f.diffuse.max() - f.diffuse.min()) > DIFFUSE_SPREAD * float(
                   f.diffuse.max()))
@@ -797,8 +805,9 @@ def _grade_fitted(ctx: Context, sub: Submission, item: MatchItem, body: Body,
             return r
         r.findings.append(Finding(
             "mismatch", item.id,
-            f"no {term} term in {body.fragment}: the fitted model ({model['model']}) has none "
-            "(its coefficients are written into the shader, so its image was fitted)",
+            f"no {term} term in {body.fragment} where the lecture's model has it: the fitted "
+            f"model ({model['model']}) has none (its coefficients are written into the "
+            "shader, so its image was fitted)",
             {"fitted": model, "agrees_with_uniform_scale": uniform_ok}, labels))
     elif stray:
         r.findings.append(Finding(
@@ -964,9 +973,9 @@ def grade_leak(ctx: Context, sub: Submission, item: LeakItem) -> ItemResult:
             list(r.images)))
         _verdict(r, False)
         return r
-    if n_unlit == 0 or not reached:
+    if not (inner.any() or inner_b.any()) or not reached:
         why = _open_inputs_text(sub.programs[body.spec])
-        _not_judged(r, ("no unlit pixels to judge" if n_unlit == 0 else
+        _not_judged(r, ("no unlit pixels to judge" if not (inner.any() or inner_b.any()) else
                         f"no specular term reached the lit side of {body.fragment} on the "
                         "probe, so the unlit side shows nothing either way"
                         + (f"; {why}" if why else " (see phong_specular)")))
