@@ -457,6 +457,9 @@ def test_conversions() -> None:
     lights = f32([[1, 2, 3], [4, 5, 6]])
     assert values(0x8B51, "lightPosition", lights, element=1)[0] == [4, 5, 6]
     assert values(0x8B51, "lightPosition", lights, element=2)[0] == [0, 0, 0]  # no light 2
+    # a light the scene does not have is switched off: attenuation (1, 0, 0), not 1/0
+    assert values(0x1406, "lightAttenuation", lights, element=2, component=0)[0] == [1]
+    assert values(0x8B51, "lightAttenuation", lights, array=3)[0][6:] == [1, 0, 0]
     assert values(0x1406, "lightAttenuation", lights, element=1, component=2)[0] == [6]
     assert values(0x8B51, "lightPosition", lights, array=3)[0] == [1, 2, 3, 4, 5, 6, 0, 0, 0]
     m4 = np.arange(16, dtype=np.float32).tobytes()  # column-major
@@ -472,7 +475,13 @@ def test_conversions() -> None:
 @pytest.mark.parametrize(("name", "gl_type", "fed_by"), [
     ("u_Lights[2].linear", 0x1406, "lightAttenuation[2].y"),  # LearnOpenGL's c, l, q
     ("light.constant", 0x1406, "lightAttenuation[0].x"),
-    ("light.ambient", 0x8B51, "constant 1"),
+    ("light.ambient", 0x8B51, "materialAmbient"),  # lights[0].ambient · objectColor (D12)
+    ("pointLights[0].attenuation.quadratic", 0x1406, "lightAttenuation[0].z"),  # nested (D2)
+    ("pointLights[0].worldSpacePos", 0x8B51, "lightPosition[0]"),  # D4
+    ("r_s", 0x1406, "materialSpecular"),  # the course's notation (D2)
+    ("material.rd", 0x8B51, "materialDiffuse"),
+    ("transformationMatrix", 0x8B5C, "modelMatrix"),  # D11
+    ("nol", 0x1404, "lightCount"),
     ("light.diffuse", 0x8B51, "lightColor[0]"),
     ("pointLights[1].position", 0x8B52, "lightPosition[1]"),  # a vec4: w = 1
     ("u_Lights[0].Intensity", 0x1406, "constant 1"),

@@ -138,10 +138,18 @@ def run(args: argparse.Namespace) -> int:
             remove_trees(args.out)
     bad = [t.student for t in timings if t.outcome != "graded"] + [
         r.student for r in results if any(f.code == "repo_limit" for f in r.findings)]
+    # a folder none of whose items ran (no scene and nothing to pair, a path leading out)
+    # (a repository with nothing to grade at the deadline is a finding of its own: exit 0)
+    ungraded = [r.student for r in results
+                if r.items and all(i.status == "not_run" for i in r.items)
+                and (origins is None or r.student not in origins
+                     or origins[r.student].gradable)]
     print(f"graded {len(results)} submissions; {len(bad)} hit a limit or failed; "
+          + (f"{len(ungraded)} could not be graded at all ({', '.join(ungraded[:5])}"
+             f"{' …' if len(ungraded) > 5 else ''}); " if ungraded else "")
           + (f"{unseen}; " if unseen else "")
           + f"summary: {args.out / 'summary.csv'}, page: {args.out / 'index.html'}")
-    return EXIT_FAILED if bad else EXIT_OK
+    return EXIT_FAILED if bad or ungraded else EXIT_OK
 
 
 def _out_problem(out: Path) -> str | None:
