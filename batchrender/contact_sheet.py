@@ -102,6 +102,8 @@ def _frame(rec: SceneRecord, size: str) -> FrameRecord | None:
 
 def _measure_text(f: Failure, size: str) -> str:
     """One failed measure as seen from the frame ``size``: its value, the other's, the bound."""
+    if f.reason:
+        return f.reason
     if f.measure == POSITION:
         return (f"drawn {f.value_a:.3g} px from where the geometry puts it (allowed "
                 f"{f.tolerance:.2g} px)" + (f": {f.detail}" if f.detail else ""))

@@ -68,18 +68,22 @@ class Expected:
     """One body's vertices in one frame. ``window : (N, 2) float64`` pixel-edge position
     (x right, y up from the bottom-left corner of the frame); ``depth : (N,)`` the clip w
     (distance along the view axis; ≤ 0 behind the eye); ``slack : (N,) float64`` pixels:
-    how far float32 arithmetic on the GPU may move the vertex (never below 1e-3 px)."""
+    how far float32 arithmetic on the GPU may move the vertex (never below 1e-3 px);
+    ``depth_slack : (N,)``: how far it may move the clip w (a vertex with
+    ``|depth| ≤ depth_slack`` may be drawn on either side of the eye)."""
 
     window: NDArray[np.float64]
     depth: NDArray[np.float64]
     slack: NDArray[np.float64]
+    depth_slack: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class CameraCoords:
     """A body's vertices in the camera's frame, independent of the frame size: ``right``,
-    ``up``, ``depth`` ``(N,) float64`` (s·d, u·d, f·d) and ``magnitude`` ``(N,)``: the
-    largest of those three a float32 evaluation sums up to (the error bound's scale)."""
+    ``up``, ``depth`` ``(N,) float64`` (s·d, u·d, f·d) and ``magnitude`` ``(N, 3)``: per
+    view axis (right, up, depth), the sum of absolute terms a float32 evaluation of that
+    coordinate adds up (|view|·|model|·|p|, elementwise: the error bound's scale)."""
 
     right: NDArray[np.float64]
     up: NDArray[np.float64]
@@ -99,15 +103,15 @@ def camera_coords(b: Basis, world: NDArray[np.float64], positions: NDArray[np.fl
     axes = np.stack([b.right, b.up, b.forward])
     cam = d @ axes.T
     # magnitudes: |model · p| term by term, then through the view's rotation (and, in the
-    # naive mode, its translation by −R·eye)
+    # naive mode, its translation by −R·eye), per view axis
     ap = np.abs(p)
     if eye_relative:
         mag_world = ap @ np.abs(m3).T + np.abs(t - b.eye)
-        view_trans = 0.0
+        view_trans = np.zeros(3)
     else:
         mag_world = ap @ np.abs(m3).T + np.abs(t)
-        view_trans = float(np.abs(axes @ b.eye).max())
-    mag = (mag_world @ np.abs(axes).T + view_trans).max(axis=1)
+        view_trans = np.abs(axes @ b.eye)
+    mag = mag_world @ np.abs(axes).T + view_trans
     return CameraCoords(cam[:, 0], cam[:, 1], cam[:, 2], mag)
 
 
@@ -117,18 +121,21 @@ def project(b: Basis, cc: CameraCoords, width: int, height: int) -> Expected:
     The slack bounds the GPU's float32 error: each clip coordinate is a sum of products
     whose magnitudes are at most |projection|·|view|·|model|·|p| (elementwise absolute
     values); :data:`ROUNDINGS` roundings of relative size 2⁻²⁴ on that magnitude move x and
-    w by δ, so x/w by (δ + |x/w|·δ)/w, and the pixel by that × max(width, height)/2."""
+    w by δ, so x/w by (δ + |x/w|·δ)/w, and the pixel by that × max(width, height)/2. The
+    clip w's own bound (its row of the projection is (0, 0, −1, 0)): the same roundings on
+    the depth row's magnitude."""
     aspect = width / height
     w = cc.depth
+    k = ROUNDINGS * FLOAT32_EPS
     with np.errstate(divide="ignore", invalid="ignore"):
         x_ndc = b.c * cc.right / (aspect * w)
         y_ndc = b.c * cc.up / w
         window = np.stack([(x_ndc + 1.0) * (width / 2.0), (y_ndc + 1.0) * (height / 2.0)],
                           axis=1)
-        delta = ROUNDINGS * FLOAT32_EPS * max(b.c / aspect, b.c, 1.0) * cc.magnitude
+        delta = k * max(b.c / aspect, b.c, 1.0) * cc.magnitude.max(axis=1)
         ndc_err = delta * (1.0 + np.maximum(np.abs(x_ndc), np.abs(y_ndc))) / np.abs(w)
     slack = np.maximum(ndc_err * (max(width, height) / 2.0), 1e-3)
-    return Expected(window, w, slack)
+    return Expected(window, w, slack, k * cc.magnitude[:, 2])
 
 
 def expected(b: Basis, world: NDArray[np.float64], positions: NDArray[np.float32],

@@ -165,19 +165,24 @@ def _measure(index: int, name: str, clip: Any, viewport: tuple[float, float, flo
         return BodyMeasure(index, name, 0, 0.0, 0.0, NOT_DRAWN, None, False,
                            note="gl_Position was not written for every vertex")
     win, cw = to_window(clip, viewport)
-    # compare where the geometry puts the vertex in front of the eye, by a margin the
-    # float32 w cannot cross; a vertex there drawn behind (w ≤ 0) is as wrong as it gets
-    scale = float(np.abs(exp.depth).max()) if exp.depth.size else 0.0
-    front = exp.depth > 1e-6 * scale
+    # compare the vertices the geometry puts in front of the eye by more than the float32
+    # bound on w (closer, GL may draw it on either side); one of those drawn behind it
+    # (w ≤ 0) is as wrong as it gets
+    front = exp.depth > exp.depth_slack
     if not front.any():
         return BodyMeasure(index, name, 0, 0.0, 0.0, 0.0, None, False,
-                           note="wholly behind the eye")
+                           note="no vertex in front of the eye beyond float32's bound")
     flipped = front & ~(cw > 0.0)
+    if flipped.any():
+        f = int(np.argmax(flipped))
+        return BodyMeasure(
+            index, name, int(front.sum()), 0.0, 0.0, NOT_DRAWN, None, False, None,
+            (float(exp.window[f, 0]) / k, float(exp.window[f, 1]) / k),
+            f"vertex {f} is {exp.depth[f]:.3g} in front of the eye (float32 can move it by "
+            f"{exp.depth_slack[f]:.2g}) but was drawn behind it (clip w {cw[f]:.3g})")
     err = np.hypot(*(win[front] - exp.window[front]).T) / k
     slack = exp.slack[front] / k
     ratio = err / slack
-    if flipped.any():
-        ratio = np.where(flipped[front], math.inf, ratio)
     j = int(np.argmax(ratio))
     # the extent: the vertices the geometry puts between the near and far planes (the ones
     # that can be seen; a vertex next to the eye plane lands arbitrarily far off the frame)
@@ -194,11 +199,11 @@ def _measure(index: int, name: str, clip: Any, viewport: tuple[float, float, flo
     fw = win[front][j]
     ew = exp.window[front][j]
     finite = bool(np.isfinite(fw).all() and np.isfinite(err[j]))
-    note = ("" if math.isfinite(float(ratio[j]))
-            else "a vertex in front of the eye was drawn behind it")
     return BodyMeasure(
         index, name, int(front.sum()),
         float(err[j]) if finite else 0.0, float(slack[j]),
-        min(float(ratio[j]), NOT_DRAWN), extent, inside,
+        min(float(ratio[j]), NOT_DRAWN) if finite else NOT_DRAWN, extent, inside,
         (float(fw[0]) / k, float(fw[1]) / k) if finite else None,
-        (float(ew[0]) / k, float(ew[1]) / k), note, extent_slack)
+        (float(ew[0]) / k, float(ew[1]) / k),
+        "" if finite else "a vertex in front of the eye was drawn at no finite position",
+        extent_slack)

@@ -28,6 +28,11 @@ INTERRUPTED = "interrupted"
 
 POSITION = "position"
 EXTENT = "extent"
+#: the pixel spot checks: a pixel whose nearest body (an independent float64 ray cast) is
+#: not the body whose id the colour pass wrote there
+PIXEL = "pixel"
+#: the severity of a failure that is not a distance (``Failure.reason``): beyond measure
+BEYOND_MEASURE = 1e12
 
 
 @dataclass
@@ -197,8 +202,14 @@ class Failure:
     value_b: float
     tolerance: float
     detail: str = ""
+    #: when set, what went wrong in words, in place of a distance and its allowance: a
+    #: vertex in front of the eye drawn behind it, gl_Position not written, a pixel showing
+    #: the wrong body (``value_a`` and ``tolerance`` are then 0)
+    reason: str = ""
 
     def __str__(self) -> str:
+        if self.reason:
+            return f"{self.scene}: {self.object} at {self.size_a}: {self.reason}"
         if self.measure == POSITION:
             return (f"{self.scene}: {self.object} at {self.size_a}: drawn {self.value_a:.3g} px "
                     f"from where the geometry puts it (allowed {self.tolerance:.2g} px"
@@ -211,6 +222,8 @@ class Failure:
     @property
     def severity(self) -> float:
         """How far out of tolerance, in units of the tolerance (> 1 for every failure)."""
+        if self.reason:
+            return BEYOND_MEASURE
         d = self.value_a if self.measure == POSITION else abs(self.value_a - self.value_b)
         return d / self.tolerance if self.tolerance > 0 else math.inf
 

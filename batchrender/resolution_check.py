@@ -47,11 +47,15 @@ def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> SceneC
                 continue
             result.positions.setdefault(name, {})[z] = {
                 "error_px": b.error_px, "slack_px": b.slack_px, "worst": b.worst, "ok": b.ok}
-            if not b.ok:
-                where = (f"vertex drawn at ({b.drawn_at[0]:.2f}, {b.drawn_at[1]:.2f}), "
+            if not b.ok and b.drawn_at is None:  # not a distance: the note says what
+                result.failures.append(Failure(scene, name, z, z, POSITION, 0.0, 0.0, 0.0,
+                                               reason=b.note or "not drawn"))
+            elif not b.ok:
+                drawn = b.drawn_at
+                where = (f"vertex drawn at ({drawn[0]:.2f}, {drawn[1]:.2f}), "
                          f"expected at ({b.expected_at[0]:.2f}, {b.expected_at[1]:.2f}) px "
                          "from the bottom-left corner"
-                         if b.drawn_at is not None and b.expected_at is not None else b.note)
+                         if drawn is not None and b.expected_at is not None else b.note)
                 result.failures.append(Failure(scene, name, z, z, POSITION, b.error_px, 0.0,
                                                b.slack_px, where))
         if name in result.positions:
