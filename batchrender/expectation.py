@@ -29,11 +29,13 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from .scene import Camera
 
-#: relative rounding of one float32 operation (the GPU's), and how many a vertex's clip
-#: coordinates are allowed to have accumulated (matrices rounded to float32 on upload, a
-#: model · view · projection chain of 4-term dot products, the viewport transform)
+#: relative rounding of one float32 operation (the GPU's, u = 2⁻²⁴), and how many a clip
+#: coordinate may have accumulated on its magnitude |P|·|V|·|M|·|p|: the three matrices
+#: rounded to float32 on upload (3) and three products of 4-term dot products (3 × 4),
+#: in any association and with or without fused multiply-adds — 15, to first order; 16
+#: covers the second (docs/resolution-check.md)
 FLOAT32_EPS = 2.0**-24
-ROUNDINGS = 64
+ROUNDINGS = 16
 
 
 @dataclass(frozen=True)
@@ -118,24 +120,29 @@ def camera_coords(b: Basis, world: NDArray[np.float64], positions: NDArray[np.fl
 def project(b: Basis, cc: CameraCoords, width: int, height: int) -> Expected:
     """Where the vertices ``cc`` land in a ``width × height`` frame, and their slack.
 
-    The slack bounds the GPU's float32 error: each clip coordinate is a sum of products
-    whose magnitudes are at most |projection|·|view|·|model|·|p| (elementwise absolute
-    values); :data:`ROUNDINGS` roundings of relative size 2⁻²⁴ on that magnitude move x and
-    w by δ, so x/w by (δ + |x/w|·δ)/w, and the pixel by that × max(width, height)/2. The
-    clip w's own bound (its row of the projection is (0, 0, −1, 0)): the same roundings on
-    the depth row's magnitude."""
+    The slack bounds the GPU's float32 error, row by row of the projection (its x row is
+    (c/a, 0, 0, 0), its y row (0, c, 0, 0), its w row (0, 0, −1, 0)): each clip coordinate
+    is a sum of products whose magnitudes are at most |P|·|V|·|M|·|p| (elementwise absolute
+    values) in that row; :data:`ROUNDINGS` roundings of relative size 2⁻²⁴ on it move x by
+    δx = n·u·(c/a)·m_right, y by δy = n·u·c·m_up and w by δw = n·u·m_depth, so x/w by
+    (δx + |x/w|·δw)/(|w| − δw), and the pixel by that × width/2 (y: × height/2); the
+    slack is the length of that (x, y) bound. docs/resolution-check.md."""
     aspect = width / height
     w = cc.depth
     k = ROUNDINGS * FLOAT32_EPS
-    with np.errstate(divide="ignore", invalid="ignore"):
+    dx = k * (b.c / aspect) * cc.magnitude[:, 0]
+    dy = k * b.c * cc.magnitude[:, 1]
+    dw = k * cc.magnitude[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         x_ndc = b.c * cc.right / (aspect * w)
         y_ndc = b.c * cc.up / w
         window = np.stack([(x_ndc + 1.0) * (width / 2.0), (y_ndc + 1.0) * (height / 2.0)],
                           axis=1)
-        delta = k * max(b.c / aspect, b.c, 1.0) * cc.magnitude.max(axis=1)
-        ndc_err = delta * (1.0 + np.maximum(np.abs(x_ndc), np.abs(y_ndc))) / np.abs(w)
-    slack = np.maximum(ndc_err * (max(width, height) / 2.0), 1e-3)
-    return Expected(window, w, slack, k * cc.magnitude[:, 2])
+        room = np.abs(w) - dw  # the least |w| the GPU's w can have (≤ 0: any)
+        sx = np.where(room > 0, (dx + np.abs(x_ndc) * dw) / room, np.inf) * (width / 2.0)
+        sy = np.where(room > 0, (dy + np.abs(y_ndc) * dw) / room, np.inf) * (height / 2.0)
+        slack = np.maximum(np.hypot(sx, sy), 1e-3)
+    return Expected(window, w, slack, dw)
 
 
 def expected(b: Basis, world: NDArray[np.float64], positions: NDArray[np.float32],

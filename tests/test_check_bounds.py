@@ -4,7 +4,9 @@
   its vertices are within float32's bound on w of the eye plane, so GL may put them on
   either side, and they are not compared;
 - a body drawn behind the eye while the geometry puts it clearly in front fails with that
-  reason in words, never as "drawn X px (allowed Y px)" with X below Y.
+  reason in words, never as "drawn X px (allowed Y px)" with X below Y;
+- at a field of view of 0.01°, a projection fixed at 4:3 in a 16:9 frame is caught (the
+  slack per row of the projection, docs/resolution-check.md), and the correct frame passes.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from batchrender import api
 from batchrender.expectation import ROUNDINGS, basis, expected
 from batchrender.frame_check import FrameChecker
 from batchrender.records import POSITION
-from batchrender.render import SceneRenderer
+from batchrender.render import Camera, SceneRenderer
 from batchrender.resolution_check import evaluate
 
 EYE = np.array([0.3, -0.2, 0.5])
@@ -115,3 +117,56 @@ def test_drawn_behind_the_eye_says_so(gpu: Any) -> None:
     assert f.measure == POSITION and f.object == "ball" and f.severity > 1
     assert "drawn behind it" in text and "allowed" not in text, text
     assert "in front of the eye" in text and "clip w -" in text, text
+
+
+def narrow(fov: float, generic: bool) -> dict[str, Any]:
+    """A ball and a box 1000 in front of the eye, a few hundredths off the view axis, seen
+    at ``fov``: along −z (``generic`` False) or along no axis of the world."""
+    eye, f, s, u = ((EYE, F, S, U) if generic else
+                    (np.array([0.0, 0.0, 1000.0]), np.array([0.0, 0.0, -1.0]),
+                     np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])))
+    t = math.tan(math.radians(fov) / 2) * 1000.0  # half the frame's height at the bodies
+    ball = eye + 1000.0 * f + t * (0.6 * s + 0.2 * u)
+    box = eye + 995.0 * f - t * (0.8 * s + 0.4 * u)
+    return {"version": 1,
+            "camera": {"eye": eye.tolist(), "target": (eye + f).tolist(), "up": [0, 1, 0],
+                       "fov_y": fov, "near": 1, "far": 5000},
+            "lights": [],
+            "meshes": {"ball": {"builtin": "sphere"}, "box": {"builtin": "cube"}},
+            "materials": {"m": {"shader": "constant", "color": [0.8, 0.8, 0.8]}},
+            "objects": [
+                {"name": "ball", "mesh": "ball", "material": "m",
+                 "transform": [{"translate": ball.tolist()}, {"scale": 0.2 * t}]},
+                {"name": "box", "mesh": "box", "material": "m",
+                 "transform": [{"translate": box.tolist()}, {"scale": 0.1 * t}]}],
+            "render": {"sizes": ["1280x720"]}}
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("generic", [False, True])
+@pytest.mark.parametrize("fov", [0.01, 0.003, 0.001])
+def test_a_4_3_aspect_is_caught_at_a_narrow_field_of_view(gpu: Any, fov: float,
+                                                          generic: bool) -> None:
+    d = narrow(fov, generic)
+    good = evaluate("n", {"1280x720": measures(gpu, d, (1280, 720))})
+    assert good.failures == [] and set(good.measured) == {"ball", "box"}
+    true_set_frame = Camera.set_frame
+
+    def four_three(self: Any, width: int, height: int) -> None:
+        true_set_frame(self, width, height)
+        p = self.projection.copy()
+        p[0, 0] *= (width / height) / (4 / 3)
+        self.projection = p
+        for cb in self._subscribers:
+            cb(self)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Camera, "set_frame", four_three)
+        bad = measures(gpu, d, (1280, 720))
+    check = evaluate("n", {"1280x720": bad})
+    assert {f.object for f in check.failures} == {"ball", "box"}
+    for b in bad:  # the slack a small share of the mistake: a 4:3 frame's x is 1/3 further
+        ndc_x = abs(b.expected_at[0] - 640) / 640 if b.expected_at else 0.0
+        assert b.slack_px < 0.6 * b.error_px and b.error_px == pytest.approx(
+            ndc_x * 640 / 3, rel=0.05), b
+    assert math.isfinite(check.failures[0].severity)
