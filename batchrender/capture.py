@@ -36,3 +36,11 @@ class Capture:
     height: int
     #: node indices of objects drawn but not captured (beyond the capture budget)
     skipped: tuple[int, ...] = ()
+    #: ``(height, width) int32``, bottom row first: the node index each pixel's fragment
+    #: came from in those same draws (-1: none; with MSAA one sample's), written by the
+    #: built-in fragment shaders beside the colour (a scene's own ones leave it undefined);
+    #: a view of the context's readback buffer, valid until its next frame. None: not read
+    ids: NDArray[np.int32] | None = None
+    #: with MSAA, where each sample of a pixel lies ((x, y) in [0, 1], from its corner)
+    sample_positions: tuple[tuple[float, float], ...] = ()
+    reversed_z: bool = True  #: the depth mode (float32 reversed Z, else 24-bit standard)

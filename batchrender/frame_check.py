@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .expectation import Basis, CameraCoords, basis, camera_coords, project, to_window
+from .expectation import Basis, CameraCoords, Expected, basis, camera_coords, project, to_window
+from .pixel_check import Body, PixelChecker, PixelSpots
 
 if TYPE_CHECKING:
     from .capture import Capture
@@ -136,27 +137,57 @@ class FrameChecker:
         self._coords: dict[int, CameraCoords] = {}  # per body: the same at every size
         cam = scene.scene.camera
         self.depth_range = (cam.near, cam.far)
+        self._pixel_checker: tuple[tuple[int, ...], PixelChecker] | None = None
 
     def __call__(self, capture: Capture, supersample: int = 1) -> list[BodyMeasure]:
         """Every captured body of ``capture`` (drawn at ``supersample`` × the frame size),
         in draw order; errors and allowances in pixels of the final frame."""
+        return self.measure(capture, supersample)[0]
+
+    def measure(self, capture: Capture, supersample: int = 1
+                ) -> tuple[list[BodyMeasure], PixelSpots | None]:
+        """:meth:`__call__`'s measures, and the pixel spot checks of the frame's body ids
+        (:mod:`batchrender.pixel_check`; None when the capture holds no ids)."""
         out = []
         w, h, k = capture.width, capture.height, max(1, supersample)
+        exps: dict[int, Expected] = {}
         for draw in capture.draws:
             it = self.items[draw.index]
             clip = capture.positions[draw.first:draw.first + draw.count]
-            cc = self._coords.get(it.index)
-            if cc is None:
-                cc = self._coords[it.index] = camera_coords(
-                    self.basis, it.world, it.mesh.vertices[:, :3],
-                    eye_relative=self.eye_relative)
-            exp = project(self.basis, cc, w, h)
+            exp = exps[it.index] = project(self.basis, self._coords_of(it.index), w, h)
             out.append(_measure(it.index, it.name, clip, draw.viewport, exp, w, h, k,
                                 self.depth_range))
         for index in capture.skipped:
             out.append(BodyMeasure(index, self.items[index].name, 0, 0.0, 0.0, 0.0, None, False,
                                    note="beyond the frame's capture budget"))
-        return out
+        if capture.ids is None:
+            return out, None
+        drawn = [d.index for d in capture.draws] + list(capture.skipped)
+        return out, self._pixels(drawn)(capture.ids, w, h, k, capture.sample_positions,
+                                        capture.reversed_z)
+
+    def _coords_of(self, index: int) -> CameraCoords:
+        cc = self._coords.get(index)
+        if cc is None:
+            it = self.items[index]
+            cc = self._coords[index] = camera_coords(
+                self.basis, it.world, it.mesh.vertices[:, :3], eye_relative=self.eye_relative)
+        return cc
+
+    def _pixels(self, drawn: list[int]) -> PixelChecker:
+        key = tuple(drawn)
+        if self._pixel_checker is None or self._pixel_checker[0] != key:
+            bodies = []
+            for index in drawn:
+                it = self.items[index]
+                sphere = it.world if it.program.exact_sphere else None
+                bodies.append(Body(index, it.name, not it.program.writes_body, sphere))
+            coords = {b.index: self._coords_of(b.index) for b in bodies if b.sphere is None}
+            near, far = self.depth_range
+            seed = int(self.scene.digest[:12], 16)
+            self._pixel_checker = (key, PixelChecker(self.basis, bodies, coords, near, far,
+                                                     seed))
+        return self._pixel_checker[1]
 
 
 def _measure(index: int, name: str, clip: Any, viewport: tuple[float, float, float, float],

@@ -82,6 +82,9 @@ DEFAULT_ALIASES: dict[str, tuple[str, ...]] = {
     "lightCount": ("lightCount",),  # int: lights in use (the all-effects program's loop bound)
     "specularModel": ("specularModel",),  # int: 0 none, 1 phong, 2 blinn (SPECULAR == 3)
     "unlitMaterial": ("unlitMaterial",),  # int: 1 for a constant material (all-effects)
+    # int: the node index the built-in fragment shaders write beside the colour (the
+    # check's pixel spots; BODY_WRITERS)
+    "batchrenderBody": ("batchrenderBody",),
 }
 
 
@@ -99,6 +102,9 @@ def shader_dir() -> Path:
 
 #: the analytic sphere's shaders, in shader_dir()
 EXACT_SPHERE = ("sphere_exact.vert", "sphere_exact.frag")
+#: the built-in fragment shaders that write ``fragBody`` at location 1 (from the uniform
+#: ``batchrenderBody``) beside the colour
+BODY_WRITERS = ("constant.frag", "lit.frag", "sphere_exact.frag")
 
 
 @dataclass(frozen=True)
@@ -118,6 +124,12 @@ class ProgramSpec:
         """Whether this is the analytic sphere's program (its fragment shader finds the
         surface; its bound is drawn with clip distances and, beyond the near plane, culled)."""
         return self.fragment == shader_dir() / EXACT_SPHERE[1]
+
+    @property
+    def writes_body(self) -> bool:
+        """Whether the fragment shader is one of batchrender's own, which write each
+        fragment's body beside its colour (the check's pixel spots); a scene's own does not."""
+        return self.fragment.parent == shader_dir() and self.fragment.name in BODY_WRITERS
 
     @property
     def label(self) -> str:

@@ -18,6 +18,7 @@ from .output import atomic_write
 from .records import (
     EXTENT,
     INTERRUPTED,
+    PIXEL,
     POSITION,
     FrameRecord,
     SceneCheck,
@@ -61,7 +62,7 @@ def _frame_cases(suite: ET.Element, rec: SceneRecord, fr: FrameRecord,
                   skipped=why or "not checked (rendered with --no-check)")
         return
     fails = check.failed_at(size)
-    drawn = [str(f) for f in fails if f.measure == POSITION]
+    drawn = [str(f) for f in fails if f.measure in (POSITION, PIXEL)]
     if drawn:
         _case(suite, rec.scene, f"{size} projection", time_ms=fr.measure_ms,
               failure="\n".join(drawn))

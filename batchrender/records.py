@@ -19,6 +19,7 @@ from typing import Any
 from . import __version__
 from .errors import json_path
 from .frame_check import BodyMeasure
+from .pixel_check import PixelSpots
 from .sizes import is_size
 
 #: the resolution check's two kinds of failure: a frame whose vertices are not where the
@@ -56,6 +57,8 @@ class FrameRecord:
     bodies: list[BodyMeasure] | None = None
     png_encoder: str | None = None  #: batchrender.output.png_encoder() where it was written
     scene_digest: str | None = None  #: the version of the scene it shows (ResolvedScene.digest)
+    #: the pixel spot checks of the frame's body ids (batchrender.pixel_check), or None
+    pixels: PixelSpots | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -66,7 +69,12 @@ class FrameRecord:
         which key and what was expected for a record it cannot read."""
         _check_fields(d, "a frame record", _FRAME_FIELDS)
         known = {f.name for f in fields(cls)}
-        rec = cls(**{k: v for k, v in d.items() if k in known and k != "bodies"})
+        rec = cls(**{k: v for k, v in d.items() if k in known and k not in ("bodies", "pixels")})
+        if d.get("pixels") is not None:
+            try:
+                rec.pixels = PixelSpots.from_dict(d["pixels"])
+            except ValueError as e:
+                raise ValueError(f"'pixels': {e}") from None
         bodies = d.get("bodies")
         if bodies is not None:
             if not isinstance(bodies, list):
@@ -203,8 +211,9 @@ class Failure:
     tolerance: float
     detail: str = ""
     #: when set, what went wrong in words, in place of a distance and its allowance: a
-    #: vertex in front of the eye drawn behind it, gl_Position not written, a pixel showing
-    #: the wrong body (``value_a`` and ``tolerance`` are then 0)
+    #: vertex in front of the eye drawn behind it, gl_Position not written (``value_a`` and
+    #: ``tolerance`` are then 0), a pixel showing the wrong body (``pixel``: ``value_a``
+    #: the frame's wrong pixels of ``value_b`` judged)
     reason: str = ""
 
     def __str__(self) -> str:
@@ -222,6 +231,8 @@ class Failure:
     @property
     def severity(self) -> float:
         """How far out of tolerance, in units of the tolerance (> 1 for every failure)."""
+        if self.measure == PIXEL:  # just past: a wrong share of the judged pixels
+            return 1.0 + self.value_a / max(self.value_b, 1.0)
         if self.reason:
             return BEYOND_MEASURE
         d = self.value_a if self.measure == POSITION else abs(self.value_a - self.value_b)
@@ -248,6 +259,8 @@ class SceneCheck:
     unmeasured: dict[str, str] = field(default_factory=dict)  #: size → why it has no measures
     note: str = ""  #: why nothing could be checked, when so
     digest: str | None = None  #: the scene version its frames show
+    #: size → the pixel spot checks: {"cast", "judged", "wrong"}
+    spots: dict[str, dict[str, int]] = field(default_factory=dict)
 
     @property
     def status(self) -> str:
@@ -263,6 +276,7 @@ class SceneCheck:
                 "measured": self.measured, "compared": self.compared,
                 "excluded": self.excluded, "positions": self.positions,
                 "agreement": self.agreement, "unmeasured": self.unmeasured, "note": self.note,
+                "spots": self.spots,
                 "failures": [f.as_dict() for f in self.failures]}
 
     @classmethod
@@ -273,7 +287,8 @@ class SceneCheck:
         return cls(scene, list(d.get("sizes", [])), list(d.get("measured", [])),
                    list(d.get("compared", [])), dict(d.get("excluded", {})),
                    dict(d.get("positions", {})), dict(d.get("agreement", {})), fails,
-                   dict(d.get("unmeasured", {})), str(d.get("note", "")), d.get("digest"))
+                   dict(d.get("unmeasured", {})), str(d.get("note", "")), d.get("digest"),
+                   dict(d.get("spots", {})))
 
 
 @dataclass

@@ -354,12 +354,18 @@ class SceneRenderer:
     def _color_pass(self, w: int, h: int, kind: str = "color", *,
                     capture: bool = False) -> tuple[moderngl.Framebuffer, Capture | None]:
         gpu, ctx = self.gpu, self.gpu.ctx
-        fbo = gpu.framebuffer(kind, w, h, self.samples)
+        feedback = gpu.feedback if capture else None
+        # measured: each fragment's body id beside its colour, in the same draws (the
+        # check's pixel spots); where a sample lies (asked before the pass binds its target)
+        bodies = feedback is not None and kind == "color" and gpu.can_resolve_bodies
+        positions = gpu.sample_positions_cached(self.samples) if bodies and self.samples else ()
+        fbo = gpu.framebuffer("checked" if bodies else kind, w, h, self.samples)
         self.camera.set_frame(w, h)
         gpu.begin_pass(fbo, self.background)
+        if bodies:
+            gpu.clear_bodies(fbo)
         ctx.viewport = (0, 0, w, h)
         ctx.disable(moderngl.CULL_FACE)
-        feedback = gpu.feedback if capture else None
         budget = gpu.MAX_CAPTURE_BYTES // 16  # vertices
         total = sum(len(d.item.mesh.vertices) for d in self._draws)
         buf = gpu.capture_buffer(16 * min(total, budget)) if feedback is not None else None
@@ -370,6 +376,8 @@ class SceneRenderer:
             p = self._binding(d.item.program, "").draw(d)
             for name, data in d.material:
                 p.set(name, data)
+            if bodies:
+                p.set("batchrenderBody", i32(d.item.index))
             p.flush()
             vao = gpu.vertex_array(d.item.mesh, p)
             n = len(d.item.mesh.vertices)
@@ -387,8 +395,15 @@ class SceneRenderer:
         if buf is not None:
             # nothing captured (no body, or all beyond the budget): mapping 0 bytes fails
             data = buf.read(16 * first) if first else b""
-            positions = np.frombuffer(data, np.float32).reshape(-1, 4)
-            cap = Capture(positions, tuple(draws), w, h, tuple(skipped))
+            clip = np.frombuffer(data, np.float32).reshape(-1, 4)
+            ids = None
+            if bodies:
+                src = gpu.resolve_bodies(fbo) if self.samples else fbo
+                ids = gpu.scratch("bodies", (h, w), np.int32)
+                src.read_into(ids, components=1, attachment=0 if self.samples else 1,
+                              dtype="i4", alignment=1)
+            cap = Capture(clip, tuple(draws), w, h, tuple(skipped), ids, positions,
+                          gpu.reversed_z)
         if self.samples:
             resolved = gpu.framebuffer(kind, w, h, 0)
             gpu.resolve(resolved, fbo)

@@ -15,7 +15,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from .frame_check import BodyMeasure
-from .records import EXTENT, INTERRUPTED, POSITION, Failure, SceneCheck, SceneRecord
+from .pixel_check import PixelSpots
+from .records import EXTENT, INTERRUPTED, PIXEL, POSITION, Failure, SceneCheck, SceneRecord
 from .sizes import frame_height, size_key
 
 EDGES = ("x0", "y0", "x1", "y1")
@@ -33,8 +34,10 @@ def _labels(by_size: Mapping[str, Sequence[BodyMeasure]]) -> dict[int, str]:
     return {i: (n if counts[n] == 1 else f"{n}#{i}") for i, n in names.items()}
 
 
-def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> SceneCheck:
-    """The check over one scene's measured frames (``"WxH"`` → that frame's measures)."""
+def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]],
+             spots: Mapping[str, PixelSpots] | None = None) -> SceneCheck:
+    """The check over one scene's measured frames (``"WxH"`` → that frame's measures), and
+    their pixel spot checks (``"WxH"`` → :class:`PixelSpots`) when given."""
     sizes = sorted(by_size, key=size_key)
     result = SceneCheck(scene, sizes)
     label = _labels(by_size)
@@ -67,11 +70,34 @@ def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> SceneC
         if len(with_extent) >= 2:
             result.compared.append(name)
             result.agreement[name] = _agree(scene, name, with_extent, result.failures)
+    for z, sp in sorted((spots or {}).items(), key=lambda kv: size_key(kv[0])):
+        result.spots[z] = {"cast": sp.cast, "judged": sp.judged, "wrong": sp.wrong}
+        if sp.wrong:
+            result.failures.extend(_pixel_failures(scene, z, sp, label))
     if not sizes:
         result.note = "no measured frame"
     elif not result.measured:
         result.note = "no body was measured at any size"
     return result
+
+
+def _pixel_failures(scene: str, size: str, sp: PixelSpots,
+                    label: Mapping[int, str]) -> list[Failure]:
+    """One failure per body a wrong pixel should have shown (the background's under its
+    own name), naming its first such pixel, the body expected and the one found."""
+    def name(i: int) -> str:
+        return "the background" if i == -1 else label.get(i, f"a fragment of no body (id {i})")
+
+    out: dict[int, Failure] = {}
+    for m in sp.misses:
+        if m.expected not in out:
+            out[m.expected] = Failure(
+                scene, label.get(m.expected, "background"), size, size, PIXEL,
+                float(sp.wrong), float(sp.judged), 0.0,
+                reason=(f"pixel ({m.x}, {m.y}) from the top-left shows {name(m.found)}; the "
+                        f"ray cast puts {name(m.expected)} there ({sp.wrong} of {sp.judged} "
+                        "judged pixels wrong)"))
+    return list(out.values())
 
 
 def _agree(scene: str, name: str, frames: Sequence[tuple[str, BodyMeasure]],
@@ -121,6 +147,7 @@ def check_scenes(scenes: Iterable[SceneRecord]) -> list[SceneCheck]:
             rec.status, rec.error = "failed", stale
             continue
         by_size: dict[str, list[BodyMeasure]] = {}
+        spots: dict[str, PixelSpots] = {}
         unmeasured: dict[str, str] = {}
         for fr in rec.frames:
             if fr.status == INTERRUPTED:
@@ -131,7 +158,9 @@ def check_scenes(scenes: Iterable[SceneRecord]) -> list[SceneCheck]:
                 unmeasured[fr.size] = "rendered without measures (--no-check)"
             else:
                 by_size[fr.size] = list(fr.bodies)
-        result = evaluate(rec.scene, by_size)
+                if fr.pixels is not None:
+                    spots[fr.size] = fr.pixels
+        result = evaluate(rec.scene, by_size, spots)
         result.unmeasured = unmeasured
         result.digest = next((f.scene_digest for f in rec.frames if f.scene_digest), None)
         rec.check = result

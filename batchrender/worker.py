@@ -125,7 +125,7 @@ class Worker:
                 t_start = time.perf_counter()
                 if state.checker is None:
                     state.checker = FrameChecker(renderer.scene)
-                fr.bodies = state.checker(frame.capture, frame.supersample)
+                fr.bodies, fr.pixels = state.checker.measure(frame.capture, frame.supersample)
                 fr.measure_ms = (time.perf_counter() - t_start) * 1e3
             t0 = time.perf_counter()
             rel = frame_png(task.scene, task.size)

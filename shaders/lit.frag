@@ -9,9 +9,14 @@ in vec3 worldPosition;
 in vec3 worldNormal;
 #endif
 
-out vec4 fragColor;
+layout(location = 0) out vec4 fragColor;
+// the check's pixel spots: which body this fragment is of, beside the colour (the colour
+// pass's second attachment when the frame is measured; unused otherwise)
+layout(location = 1) out int fragBody;
+uniform int batchrenderBody;
 
 void main() {
+    fragBody = batchrenderBody;
 #if PER_VERTEX
     fragColor = vec4(vertexColor, 1.0);
 #else

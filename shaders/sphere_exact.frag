@@ -32,10 +32,16 @@ uniform uint objectId;
 out uint fragId;
 #elif CONSTANT
 uniform vec3 materialColor;
-out vec4 fragColor;
+layout(location = 0) out vec4 fragColor;
 #else
 #include "lighting.glsl"
-out vec4 fragColor;
+layout(location = 0) out vec4 fragColor;
+#endif
+#if !EXACT_ID
+// the check's pixel spots: which body this fragment is of, beside the colour (the colour
+// pass's second attachment when the frame is measured; unused otherwise)
+layout(location = 1) out int fragBody;
+uniform int batchrenderBody;
 #endif
 
 uniform mat4 modelMatrix;
@@ -111,6 +117,10 @@ void main() {
     gl_FragDepth = projectionMatrix[2][2] > 0.0 ? z : 0.5 * z + 0.5;
 #if EXACT_ID
     fragId = objectId;
+#else
+    fragBody = batchrenderBody;
+#endif
+#if EXACT_ID
 #elif CONSTANT
     fragColor = vec4(materialColor, 1.0);
 #else

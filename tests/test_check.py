@@ -48,7 +48,7 @@ from batchrender.errors import LimitExceeded
 from batchrender.expectation import basis, expected
 from batchrender.frame_check import BodyMeasure, FrameChecker
 from batchrender.outdir import gather
-from batchrender.records import EXTENT, POSITION, BatchResult, SceneRecord
+from batchrender.records import EXTENT, PIXEL, POSITION, BatchResult, SceneRecord
 from batchrender.render import SceneRenderer
 from batchrender.resolution_check import check_scenes, evaluate
 from batchrender.scene import Camera
@@ -625,7 +625,10 @@ def test_reports_hold_no_nan_or_infinity(gpu: Any, tmp_path: Path) -> None:
         result = batch(gpu, tmp_path, scenes)
     (c,) = checks(result).values()
     assert c.status == "failed" and {f.object for f in c.failures} == {"dome", "inner"}
-    assert all(f.measure == POSITION and math.isfinite(f.severity) for f in c.failures)
+    # (and the pixels where they should be show the background: the pixel spot checks)
+    assert all(f.measure in (POSITION, PIXEL) and math.isfinite(f.severity)
+               for f in c.failures)
+    assert {f.measure for f in c.failures} == {POSITION, PIXEL}
     assert not any(f.measure == EXTENT for f in c.failures)
     report = strict_outputs(tmp_path / "out")
     text = json.dumps(report)

@@ -106,9 +106,10 @@ def check_page(html: str, out: Path) -> None:
     figures = [a for t, a in page.tags if t == "figure"]
     failing = {f["data-size"]: int(f["data-failures"]) for f in figures
                if f["data-failures"] != "0"}
-    # the wrong frame fails on its own, one position failure per sphere; the good sizes
-    # agree with each other (the wrong one is not compared: its vertices are misplaced)
-    assert failing == {WRONG: 4}
+    # the wrong frame fails on its own, one position failure per sphere (and pixels the
+    # spheres should not cover, or should: the spot checks); the good sizes agree with
+    # each other (the wrong one is not compared: its vertices are misplaced)
+    assert set(failing) == {WRONG} and failing[WRONG] >= 4
     # one numbered box per failing object, on the thumbnail of the wrong size only
     marks: list[tuple[str, dict[str, str]]] = []
     at = ""
@@ -134,7 +135,8 @@ def check_page(html: str, out: Path) -> None:
         assert dy == pytest.approx(ey, abs=0.01), title
         assert err == pytest.approx(abs(dx - ex), rel=5e-3), title  # 3 digits
     numbers = [a.get("value") for t, a in page.tags if t == "li"]
-    assert sorted(numbers) == ["1", "2", "3", "4"]
+    assert sorted(numbers, key=int) == [str(i) for i in range(1, len(numbers) + 1)]
+    assert len(numbers) >= 4
     text = " ".join(page.text)
     assert "eye and target must differ" in text
     # nothing from a network, no script

@@ -95,8 +95,9 @@ def test_wrong_projections_are_caught_on_the_shipped_scenes(
     assert {"lecture_1_four_spheres", "lecture_3_models_and_shaders",
             "demo_orrery"} <= set(caught), sorted(caught)
     for fails in caught.values():
-        assert all(f.measure and f.tolerance > 0 and str(f) for f in fails)
-        assert all(abs(f.value_a - f.value_b) > f.tolerance for f in fails)
+        # (a distance beyond its tolerance, or what went wrong in words: a pixel spot check)
+        assert all(f.measure and (f.tolerance > 0 or f.reason) and str(f) for f in fails)
+        assert all(f.reason or abs(f.value_a - f.value_b) > f.tolerance for f in fails)
 
 
 @pytest.mark.gl

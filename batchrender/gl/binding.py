@@ -93,7 +93,7 @@ SOURCES: dict[str, tuple[str, int, int]] = {
     "materialAmbient": ("f", 1, 1), "materialDiffuse": ("f", 1, 1),
     "materialSpecular": ("f", 1, 1), "materialShininess": ("f", 1, 1),
     "objectId": ("i", 1, 1), "lightCount": ("i", 1, 1), "specularModel": ("i", 1, 1),
-    "unlitMaterial": ("i", 1, 1),
+    "unlitMaterial": ("i", 1, 1), "batchrenderBody": ("i", 1, 1),
     ONE: ("f", 1, 1),
 }
 LIGHT_INPUTS = ("lightPosition", "lightColor", "lightAttenuation")
@@ -314,6 +314,7 @@ NAMES: dict[str, tuple[str, ...]] = _words({
      "nroflights", "nrpointlights", "lightsnumber"): (_COUNT,),
     ("specularmodel",): ("specularModel",),
     ("unlitmaterial",): ("unlitMaterial",),
+    ("batchrenderbody",): ("batchrenderBody",),
     ("lightintensity", "intensity", "lightstrength", "lightpower", "lightsintensity"): (_LC, ONE),
 })
 #: a member of a light (``u_Lights[1].Pos``, ``light.color``): normalised member name →

@@ -18,6 +18,8 @@ GL_CLIP_DEPTH_MODE = 0x935D
 GL_DEPTH_COMPONENT32F = 0x8CAC
 GL_COLOR_BUFFER_BIT = 0x4000
 GL_NEAREST = 0x2600
+GL_COLOR = 0x1800
+GL_COLOR_ATTACHMENT0 = 0x8CE0
 
 
 class DirectCalls:
@@ -41,6 +43,9 @@ class DirectCalls:
         self._storage = load("glNamedRenderbufferStorageMultisample", u, i, u, i, i)
         self._get_integer = load("glGetIntegerv", u, ctypes.POINTER(i))
         self._blit = load("glBlitNamedFramebuffer", u, u, i, i, i, i, i, i, i, i, u, u)
+        self._read_buffer = load("glNamedFramebufferReadBuffer", u, u)
+        self._clear_int = load("glClearNamedFramebufferiv", u, u, i, ctypes.POINTER(i))
+        self._minus_one = (i * 4)(-1, -1, -1, -1)
         self._int = i
 
     def set(self, reversed_z: bool) -> bool:
@@ -65,6 +70,20 @@ class DirectCalls:
         ``copy_framebuffer`` resolves the depth too, which a frame never reads)."""
         self._blit(int(src.glo), int(dst.glo), 0, 0, width, height, 0, 0, width, height,
                    GL_COLOR_BUFFER_BIT, GL_NEAREST)
+
+    def resolve_attachment(self, dst: moderngl.Framebuffer, src: moderngl.Framebuffer,
+                           attachment: int, width: int, height: int) -> None:
+        """Resolve ``src``'s colour ``attachment`` into ``dst``'s first: for an integer
+        attachment GL takes one sample's value per pixel (no average)."""
+        self._read_buffer(int(src.glo), GL_COLOR_ATTACHMENT0 + attachment)
+        self._blit(int(src.glo), int(dst.glo), 0, 0, width, height, 0, 0, width, height,
+                   GL_COLOR_BUFFER_BIT, GL_NEAREST)
+        self._read_buffer(int(src.glo), GL_COLOR_ATTACHMENT0)
+
+    def clear_int(self, fbo: moderngl.Framebuffer, attachment: int) -> None:
+        """Clear an integer colour attachment to -1 (glClear's float colour is undefined on
+        an integer buffer)."""
+        self._clear_int(int(fbo.glo), GL_COLOR, attachment, self._minus_one)
 
 
 GL_TRANSFORM_FEEDBACK_BUFFER = 0x8C8E

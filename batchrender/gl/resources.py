@@ -94,6 +94,7 @@ class Gpu:
         self._scratch: LruCache[np.ndarray[Any, Any]] = LruCache(
             self.BUFFERS_KEPT, self.BUFFER_BYTES, lambda _buf: None)
         self._renderers: weakref.WeakSet[Any] = weakref.WeakSet()
+        self._positions: dict[int, tuple[tuple[float, float], ...]] = {}
         self.compiled: list[str] = []  #: labels of programs compiled, in order (for the report)
 
     def describe(self) -> dict[str, object]:
@@ -238,11 +239,20 @@ class Gpu:
         if hit is not None:
             return hit[0]
         ctx = self.ctx
-        texel = {"color": 4, "float": 16, "id": 2}.get(kind)  # bytes per colour sample
+        #: bytes per colour sample
+        texel = {"color": 4, "checked": 8, "float": 16, "id": 2, "bodies": 4}.get(kind)
         if texel is None:
             raise ValueError(kind)
-        if kind == "color":
+        extra = []
+        if kind == "bodies":  # an MSAA colour pass's body ids resolved: no depth
+            color = ctx.renderbuffer((width, height), 1, dtype="i4")
+            fbo = ctx.framebuffer(color_attachments=[color])
+            self._fbos.put(key, (fbo, [color]), width * height * texel)
+            return fbo
+        if kind in ("color", "checked"):
             color = ctx.renderbuffer((width, height), 4, samples=samples)
+            if kind == "checked":  # + each fragment's body (the check's pixel spots)
+                extra = [ctx.renderbuffer((width, height), 1, samples=samples, dtype="i4")]
         elif kind == "float":
             color = ctx.renderbuffer((width, height), 4, samples=samples, dtype="f4")
         else:
@@ -250,9 +260,9 @@ class Gpu:
         depth = ctx.depth_renderbuffer((width, height), samples=samples)
         if self.reversed_z and self._control is not None:
             self._control.float_depth(depth, width, height, samples)
-        fbo = ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
+        fbo = ctx.framebuffer(color_attachments=[color, *extra], depth_attachment=depth)
         size = width * height * max(samples, 1) * (texel + 4)  # colour + depth per sample
-        self._fbos.put(key, (fbo, [color, depth]), size)
+        self._fbos.put(key, (fbo, [color, *extra, depth]), size)
         return fbo
 
     def sample_positions(self, samples: int) -> list[tuple[float, float]]:
@@ -277,6 +287,35 @@ class Gpu:
             self._control.resolve_color(dst, src, *src.size)
         else:
             self.ctx.copy_framebuffer(dst, src)
+
+    @property
+    def can_resolve_bodies(self) -> bool:
+        """Whether a colour pass can carry its body ids (the GL 4.5 calls to clear and
+        resolve an integer attachment)."""
+        return self._control is not None
+
+    def resolve_bodies(self, src: moderngl.Framebuffer) -> moderngl.Framebuffer:
+        """A multisampled "checked" framebuffer's body ids, resolved (one sample's value per
+        pixel) into a "bodies" framebuffer of its size."""
+        w, h = src.size
+        dst = self.framebuffer("bodies", w, h)
+        if self._control is None:
+            raise OSError("resolving an integer attachment needs glBlitNamedFramebuffer")
+        self._control.resolve_attachment(dst, src, 1, w, h)
+        return dst
+
+    def clear_bodies(self, fbo: moderngl.Framebuffer) -> None:
+        """A "checked" framebuffer's body ids to -1 (none)."""
+        if self._control is None:
+            raise OSError("clearing an integer attachment needs glClearNamedFramebufferiv")
+        self._control.clear_int(fbo, 1)
+
+    def sample_positions_cached(self, samples: int) -> tuple[tuple[float, float], ...]:
+        """:meth:`sample_positions`, asked once per sample count."""
+        hit = self._positions.get(samples)
+        if hit is None:
+            hit = self._positions[samples] = tuple(self.sample_positions(samples))
+        return hit
 
     def _release_framebuffer(self, entry: tuple[moderngl.Framebuffer, list[Any]]) -> None:
         fbo, parts = entry
