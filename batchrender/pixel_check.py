@@ -496,8 +496,8 @@ def _triangle_hits(f: _Frame, tris: Triangles, exp: Expected, rays: F64,
         cover_out = (dist < -room).any(axis=1) & ~degenerate
         # the depth only where the triangle may be drawn
         may = np.nonzero(~cover_out)[0]
-        pair_t, pair_r, v, sl, lam, dist, room = (x[may] for x in (
-            pair_t, pair_r, v, sl, lam, dist, room))
+        pair_t, pair_r = pair_t[may], pair_r[may]
+        v, sl, lam, dist, room = v[may], sl[may], lam[may], dist[may], room[may]
         cover_sure, degenerate = cover_sure[may], degenerate[may]
         m = np.einsum("ij,ij->i", np.clip(np.abs(lam), 0.0, 1.0), sl) + SNAP_PX
         # the view depth there: 1/t interpolates linearly in the window. Only where the
