@@ -14,18 +14,23 @@ over scenes that are right by construction:
    against the check and a scene at 1x1, 640x480 and 1920x1080) are rendered as they are.
    Any scene that does not come out ok is a false failure: nothing in it is wrong.
 2. **Mutations.** Each entry of :data:`MUTATIONS` patches the renderer with one mistake in
-   its projection or viewport (restored afterwards), and the same scenes are rendered
-   again. A scene is *caught* when it no longer comes out ok. It is *exposable* when the
+   its projection or viewport, or after ``gl_Position`` (near and far swapped, a triangle
+   dropped, the analytic sphere's outline cut, fragments discarded in bands, the depth
+   test reversed; restored afterwards), and the same scenes are rendered again. A scene is *caught* when it no longer comes out ok. It is *exposable* when the
    mistake could show in it at all (:class:`Mutation` ``exposable``: e.g. a projection
    fixed at 4:3 cannot show in a scene whose every size is 4:3, a viewport stuck at the
    first size not in a scene with one size; every mistake needs a body visible in some
-   frame). Scenes that failed when rendered correctly are left out of both counts.
+   frame; a mistake after ``gl_Position`` must change which body the colour pass shows at
+   ≥ 1 % of some frame's pixels, by a grid of its body ids against the correct pass's:
+   :class:`IdGrids`). Scenes that failed when rendered correctly are left out of both
+   counts.
 
 The scene families (:data:`FAMILIES`, taken in turn): bodies scattered over the view,
 nested objects (``children``, non-uniform scales, rotations, matrices), overlapping bodies,
-bodies on the frame's edge, a body cut by the near plane, the eye inside a body. Each scene
-has 1–12 bodies of the built-in meshes (spheres with their own ``bands``/``segments``,
-cubes, planes) and small OBJ meshes made with ``trimesh.creation`` and written next to the
+bodies on the frame's edge, a body cut by the near plane, the eye inside a body, a pane
+facing the eye 10⁻⁹–10⁻² of its size in front of it (the near plane before or behind it),
+a field of view of 0.001–0.05°. Each scene has 1–12 bodies of the built-in meshes (spheres
+with their own ``bands``/``segments``, analytic spheres, cubes, planes) and small OBJ meshes made with ``trimesh.creation`` and written next to the
 scene (box, icosphere, cylinder, capsule, annulus, torus); materials of every built-in
 shader; fov_y 3–150°; 1–4 sizes with sides from 16 to 4096 whose pixels (times the
 supersampling factor squared) add up to at most ``--max-pixels``; sometimes MSAA,
@@ -106,7 +111,8 @@ HARD_MAX_PIXELS = 8_000_000  #: the most --max-pixels may be (sizes up to 4096 a
 CHUNK = 25  #: scenes per run_batch call
 PNG_LEVEL = 1
 SHOWN_FAILURES = 5
-FAMILIES = ("scatter", "nested", "overlap", "edge", "near-cut", "eye-inside")
+FAMILIES = ("scatter", "nested", "overlap", "edge", "near-cut", "eye-inside", "near-pane",
+            "narrow-fov")
 SHADERS = ("constant", "lambert", "phong", "blinn")
 OBJ_KINDS = ("box", "icosphere", "cylinder", "capsule", "annulus", "torus")
 #: sizes people ask for, mixed with random ones
@@ -183,6 +189,8 @@ class _Meshes:
         if kind == "obj":
             kind = OBJ_KINDS[int(rng.integers(len(OBJ_KINDS)))]
         if kind == "sphere":
+            if rng.random() < 0.2:  # the analytic sphere
+                return self._add("sphere_exact", {"builtin": "sphere", "exact": True}, 1.0)
             if rng.random() < 0.4:
                 bands, segments = int(rng.integers(2, 49)), int(rng.integers(3, 97))
                 name = f"sphere_{bands}x{segments}"
@@ -273,13 +281,15 @@ class _SceneMaker:
     """One random scene in view space (camera at the origin looking down -z), written out
     in world space."""
 
-    def __init__(self, rng: np.random.Generator, folder: Path, max_pixels: int) -> None:
+    def __init__(self, rng: np.random.Generator, folder: Path, max_pixels: int,
+                 narrow: bool = False) -> None:
         from batchrender import transforms as tf
 
         self.rng = rng
         self.meshes = _Meshes(folder, rng)
         self.unit = _log_uniform(rng, 0.01, 1000.0)  # the world's scale
-        self.fov = (_log_uniform(rng, 3.0, 150.0) if rng.random() < 0.5
+        self.fov = (_log_uniform(rng, 0.001, 0.05) if narrow
+                    else _log_uniform(rng, 3.0, 150.0) if rng.random() < 0.5
                     else float(rng.uniform(20.0, 100.0)))
         self.t = math.tan(math.radians(self.fov) / 2.0)
         self.supersample = 2 if rng.random() < 0.08 else 1
@@ -448,7 +458,7 @@ def random_scene(seed: int, index: int, root: Path, max_pixels: int) -> tuple[Pa
     folder = root / sid
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
-    mk = _SceneMaker(rng, folder, max_pixels)
+    mk = _SceneMaker(rng, folder, max_pixels, narrow=family == "narrow-fov")
     n = int(rng.integers(1, 13))
     near_cut: _Placed | None = None
     enclosure: _Placed | None = None
@@ -486,6 +496,8 @@ def random_scene(seed: int, index: int, root: Path, max_pixels: int) -> tuple[Pa
         near = max(min(fronts, default=mk.unit), 1e-6 * mk.unit) * float(rng.uniform(0.05, 0.9))
         if rng.random() < 0.15:
             near *= 1e-3
+    if family == "near-pane":  # a pane facing the eye a hair in front of it (issue 22)
+        near = min(near, _pane(mk, rng, near))
     far = max(max(backs, default=mk.unit) * 10 ** float(rng.uniform(0.05, 3.0)), 2 * near)
     if enclosure is not None:
         far = max(far, 3.0 * (enclosure.radius * 2.0 + float(np.linalg.norm(enclosure.centre))))
@@ -503,13 +515,38 @@ def random_scene(seed: int, index: int, root: Path, max_pixels: int) -> tuple[Pa
         render["supersample"] = mk.supersample
     if rng.random() < 0.1:
         render["precision"] = "float32"
+    materials = _materials(rng, mk.n_materials, index)
+    if "sphere_exact" in mk.meshes.specs:  # the analytic sphere is lit per fragment only
+        for m in materials.values():
+            m["shading"] = "fragment"
     scene = {"version": 1,
              "camera": {"eye": _vec(mk.eye), "target": _vec(mk.target), "up": _vec(mk.up),
                         "fov_y": _r(mk.fov), "near": _r(near), "far": _r(far)},
              "lights": lights, "meshes": mk.meshes.specs,
-             "materials": _materials(rng, mk.n_materials, index), "objects": mk.objects,
+             "materials": materials, "objects": mk.objects,
              "render": render}
     return _write(folder / f"{sid}.json", scene, parse_scene), family
+
+
+def _pane(mk: _SceneMaker, rng: np.random.Generator, near: float) -> float:
+    """Add a pane (the built-in plane, normal +y) of half-size h facing the eye, turned a
+    little, at a depth 10⁻⁹–10⁻² of h; returns a near plane from a tenth to ten times
+    that depth (so the pane is in front of it, or cut away)."""
+    from batchrender import transforms as tf
+
+    half = mk.unit * _log_uniform(rng, 0.5, 50.0)
+    depth = half * _log_uniform(rng, 1e-9, 1e-2)
+    m = np.zeros((4, 4))
+    m[:3, 0], m[:3, 1], m[:3, 2] = (half, 0, 0), (0, 0, 1), (0, half, 0)  # y → toward the eye
+    m[:3, 3] = (*(rng.normal(size=2) * 0.1 * half), -depth)
+    m[3, 3] = 1.0
+    turn = tf.rotate(float(rng.uniform(-3, 3)), _unit(rng))
+    world = mk.to_world @ turn @ m
+    mk.count += 1
+    mk.objects.append({"name": f"pane{mk.count}", "mesh": mk.meshes._add(
+        "plane", {"builtin": "plane"}, math.sqrt(2.0)), "material": mk.material(),
+        "transform": [{"matrix": [_vec(row) for row in world]}]})
+    return depth * 10 ** float(rng.uniform(-1.0, 1.0))
 
 
 def scene_id(seed: int, index: int) -> str:
@@ -581,6 +618,12 @@ PATCH_POINTS = {
                 "a subclass), while a pass draws",
     "passes": "batchrender.render.SceneRenderer._color_pass / _id_pass (wrapped: which "
               "renderer draws which pass; no change)",
+    "sources": "batchrender.gl.programs.expand (wrapped: the expanded GLSL edited; the "
+               "context's programs released before and after)",
+    "depth": "batchrender.gl.resources.Gpu.begin_pass (wrapped: the depth test and clear)",
+    "id grids": "batchrender.render.SceneRenderer.render (wrapped in every pass: a grid of "
+                "the colour pass's body ids kept, for the exposability of the mistakes after "
+                "gl_Position; no change)",
 }
 
 
@@ -610,6 +653,9 @@ class Mutation:
     where: str  #: a key of PATCH_POINTS (+ detail)
     install: Install
     exposable: Callable[[SceneInfo], bool]
+    #: a mistake after gl_Position: exposable where it changes which body the colour pass
+    #: shows at ≥ CHANGED_MIN of some frame's pixels (see IdGrids), besides ``exposable``
+    after_position: bool = False
 
 
 class _Passes:
@@ -757,6 +803,73 @@ def _not_square(s: SceneInfo) -> bool:
     return s.visible and s.any_size(lambda w, h: w != h)
 
 
+# -- mistakes after gl_Position
+def _sources(edit: Callable[[str, Path], str]) -> Install:
+    """Every program built while installed has its expanded sources passed through
+    ``edit(text, file)``; the context's programs are released on install and on exit (so
+    none built with the mistake outlives it, nor one without it is reused)."""
+    def install(stack: contextlib.ExitStack, gpu: Any) -> None:
+        from batchrender.gl import programs
+        from batchrender.glsl import Source
+
+        original = programs.expand  # type: ignore[attr-defined]
+
+        def expand(path: Path, *args: Any, **kw: Any) -> Any:
+            src = original(path, *args, **kw)
+            return Source(edit(src.text, path), src.files, src.stage)
+
+        gpu.release_resources()
+        stack.callback(gpu.release_resources)
+        stack.enter_context(mock.patch.object(programs, "expand", expand))
+    return install
+
+
+def _in_fragment_main(code: str) -> Callable[[str, Path], str]:
+    """``code`` first in main() of every colour fragment shader (not the id pass's)."""
+    def edit(text: str, path: Path) -> str:
+        if path.suffix == ".frag" and path.name != "id.frag":
+            return text.replace("void main() {", "void main() {\n" + code, 1)
+        return text
+    return edit
+
+
+def _shrunk_outline(text: str, path: Path) -> str:
+    """The analytic sphere's clip octagon 0.05 NDC inside its outline (issue 22)."""
+    return text.replace("const float MARGIN = 0.01;", "const float MARGIN = -0.05;")
+
+
+def _near_far_swapped(p: Mat4, _w: int, _h: int, _pass: str | None) -> Mat4:
+    """The depth row made with near and far exchanged: the standard one is negated; reversed
+    Z's (n/(f−n), fn/(f−n)) becomes (f/(n−f), fn/(n−f))."""
+    q = p.copy()
+    if p[2, 2] > 0:  # reversed Z: recover n and f from its row
+        far = p[2, 3] / p[2, 2]
+        near = p[2, 2] * far / (1.0 + p[2, 2])
+        q[2, 2], q[2, 3] = far / (near - far), far * near / (near - far)
+    else:
+        q[2] = -p[2]
+    return q
+
+
+def _depth_reversed() -> Install:
+    """Each pass's depth test the other way round (and cleared to the other end, so the
+    farthest surface wins instead of nothing)."""
+    def install(stack: contextlib.ExitStack, _gpu: Any) -> None:
+        from batchrender.gl.resources import Gpu
+
+        original = Gpu.begin_pass
+
+        def begin_pass(self: Any, fbo: Any, rgba: Any) -> None:
+            original(self, fbo, rgba)
+            self.ctx.depth_func = "<" if self.reversed_z else ">"
+            fbo.clear(color=rgba, depth=1.0 if self.reversed_z else 0.0)
+            if fbo.color_attachments and len(fbo.color_attachments) > 1:
+                self.clear_bodies(fbo)
+
+        stack.enter_context(mock.patch.object(Gpu, "begin_pass", begin_pass))
+    return install
+
+
 #: the mutations, one mistake each; ``--mutations`` picks by name
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation("aspect-4:3", "the projection always uses aspect 4/3", "projection",
@@ -776,6 +889,19 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation("colour-pass-only-4:3", "only the colour pass's projection uses 4:3 (the id "
              "pass is right)", "projection + passes", _projection(_colour_only_4_3, True),
              _not_4_3),
+    Mutation("near-far-swapped", "the projection's depth row made with near and far "
+             "exchanged (x, y, w rows right)", "projection", _projection(_near_far_swapped),
+             _visible, after_position=True),
+    Mutation("triangle-dropped", "the first triangle of every draw discarded "
+             "(gl_PrimitiveID 0)", "sources", _sources(_in_fragment_main(
+                 "if (gl_PrimitiveID == 0) discard;")), _visible, after_position=True),
+    Mutation("outline-shrunk", "the analytic sphere's clip octagon 0.05 NDC inside its "
+             "outline", "sources", _sources(_shrunk_outline), _visible, after_position=True),
+    Mutation("band-discarded", "fragments discarded in rows 0–3 of every 32", "sources",
+             _sources(_in_fragment_main("if (mod(floor(gl_FragCoord.y), 32.0) < 4.0) "
+                                        "discard;")), _visible, after_position=True),
+    Mutation("depth-reversed", "the depth test the other way round (cleared to the other "
+             "end)", "depth", _depth_reversed(), _visible, after_position=True),
 )
 
 
@@ -806,6 +932,9 @@ class Outcome:
     message: str = ""
     measures: tuple[str, ...] = ()
     info: SceneInfo | None = None
+    #: the largest share of a frame's id-grid pixels showing another body than in the
+    #: correct pass (IdGrids); 0 in the correct pass
+    changed: float = 0.0
 
 
 def shows_a_body(fr: Any) -> bool:
@@ -841,9 +970,57 @@ def _outcome(rec: Any) -> Outcome:
     return Outcome(ok, message, tuple(f.measure for f in fails), info)
 
 
-def run_pass(files: Sequence[Path], out: Path, gpu: Any, label: str) -> dict[str, Outcome]:
+#: a mistake after gl_Position is exposable where it changes this share of a frame's
+#: id-grid pixels (the spot checks judge a few hundred pixels: a mistake confined to fewer
+#: than 1 % of a frame is beyond what they promise)
+CHANGED_MIN = 0.01
+GRID = 48
+
+
+class IdGrids:
+    """The colour pass's body ids on a GRID × GRID grid of pixel centres of every frame
+    (``Frame.capture.ids``), per (scene id, size): kept from the correct pass, compared in
+    a mutated one. Two renders of one frame on one context give the same ids, so any
+    difference is the mistake's."""
+
+    def __init__(self) -> None:
+        self.correct: dict[tuple[str, int, int], np.ndarray[Any, Any]] = {}
+        self.changed: dict[str, float] = {}
+        self.keep = True
+
+    @contextlib.contextmanager
+    def recording(self, keep: bool) -> Iterator[None]:
+        from batchrender import render
+
+        self.keep, self.changed = keep, {}
+        original = render.SceneRenderer.render
+        grids = self
+
+        def wrapped(renderer: Any, width: int, height: int, **kw: Any) -> Any:
+            frame = original(renderer, width, height, **kw)
+            cap = frame.capture
+            if cap is not None and cap.ids is not None:
+                ids = cap.ids
+                ys = ((np.arange(GRID) + 0.5) * ids.shape[0] / GRID).astype(int)
+                xs = ((np.arange(GRID) + 0.5) * ids.shape[1] / GRID).astype(int)
+                g = ids[np.ix_(ys, xs)].astype(np.int32)
+                key = (Path(renderer.scene.file).stem, width, height)
+                if grids.keep:
+                    grids.correct[key] = g
+                elif key in grids.correct:
+                    share = float(np.mean(g != grids.correct[key]))
+                    grids.changed[key[0]] = max(grids.changed.get(key[0], 0.0), share)
+            return frame
+
+        with mock.patch.object(render.SceneRenderer, "render", wrapped):
+            yield
+
+
+def run_pass(files: Sequence[Path], out: Path, gpu: Any, label: str,
+             grids: IdGrids | None = None, correct: bool = True) -> dict[str, Outcome]:
     """Render ``files`` (``CHUNK`` at a time, each chunk into a temporary folder under
-    ``out``, removed afterwards); each scene's outcome by its id (the file's stem)."""
+    ``out``, removed afterwards); each scene's outcome by its id (the file's stem).
+    ``grids``: keep (``correct``) or compare the frames' id grids."""
     from batchrender.batch import run_batch
 
     outcomes: dict[str, Outcome] = {}
@@ -852,9 +1029,14 @@ def run_pass(files: Sequence[Path], out: Path, gpu: Any, label: str) -> dict[str
         chunk = files[i:i + CHUNK]
         tmp = Path(tempfile.mkdtemp(prefix="render-", dir=out))
         try:
-            result = run_batch(chunk, tmp, gpu=gpu, png_level=PNG_LEVEL)
+            with (grids.recording(correct) if grids is not None
+                  else contextlib.nullcontext()):
+                result = run_batch(chunk, tmp, gpu=gpu, png_level=PNG_LEVEL)
             for rec in result.scenes:
-                outcomes[Path(rec.file).stem] = _outcome(rec)
+                sid = Path(rec.file).stem
+                outcomes[sid] = _outcome(rec)
+                if grids is not None:
+                    outcomes[sid].changed = grids.changed.get(sid, 0.0)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         done = min(i + CHUNK, len(files))
@@ -886,7 +1068,8 @@ def tally(mutation: Mutation, baseline: dict[str, Outcome],
         if base is None or not base.ok or base.info is None:
             continue  # a false failure already: whatever happens now says nothing
         caught = not got.ok
-        if mutation.exposable(base.info):
+        if mutation.exposable(base.info) and (not mutation.after_position
+                                              or got.changed >= CHANGED_MIN):
             t.exposable += 1
             t.caught += caught
             t.checked += base.info.checked
@@ -1072,13 +1255,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         paths = list(scenes.files.values())
         t0 = time.perf_counter()
+        grids = IdGrids() if any(m.after_position for m in chosen) else None
         with installed(None, gpu):
-            baseline = run_pass(paths, out, gpu, "correct")
+            baseline = run_pass(paths, out, gpu, "correct", grids)
         times["correct"] = time.perf_counter() - t0
         for m in chosen:
             t0 = time.perf_counter()
             with installed(m, gpu):
-                mutated = run_pass(paths, out, gpu, m.name)
+                mutated = run_pass(paths, out, gpu, m.name,
+                                   grids if m.after_position else None, correct=False)
             tallies[m.name] = tally(m, baseline, mutated)
             tallies[m.name].seconds = time.perf_counter() - t0
         false = [sid for sid, o in baseline.items() if not o.ok]
