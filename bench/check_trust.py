@@ -16,8 +16,9 @@ over scenes that are right by construction:
 2. **Mutations.** Each entry of :data:`MUTATIONS` patches the renderer with one mistake in
    its projection or viewport, or after ``gl_Position`` (near and far swapped, a triangle
    dropped, the analytic sphere's outline cut, fragments discarded in bands, the depth
-   test reversed; restored afterwards), and the same scenes are rendered again. A scene is *caught* when it no longer comes out ok. It is *exposable* when the
-   mistake could show in it at all (:class:`Mutation` ``exposable``: e.g. a projection
+   test reversed; restored afterwards), and the same scenes are rendered again. A scene
+   is *caught* when it no longer comes out ok. It is *exposable* when the mistake could
+   show in it at all (:class:`Mutation` ``exposable``: e.g. a projection
    fixed at 4:3 cannot show in a scene whose every size is 4:3, a viewport stuck at the
    first size not in a scene with one size; every mistake needs a body visible in some
    frame; a mistake after ``gl_Position`` must change which body the colour pass shows at
@@ -30,12 +31,12 @@ nested objects (``children``, non-uniform scales, rotations, matrices), overlapp
 bodies on the frame's edge, a body cut by the near plane, the eye inside a body, a pane
 facing the eye 10⁻⁹–10⁻² of its size in front of it (the near plane before or behind it),
 a field of view of 0.001–0.05°. Each scene has 1–12 bodies of the built-in meshes (spheres
-with their own ``bands``/``segments``, analytic spheres, cubes, planes) and small OBJ meshes made with ``trimesh.creation`` and written next to the
-scene (box, icosphere, cylinder, capsule, annulus, torus); materials of every built-in
-shader; fov_y 3–150°; 1–4 sizes with sides from 16 to 4096 whose pixels (times the
-supersampling factor squared) add up to at most ``--max-pixels``; sometimes MSAA,
-supersampling or float32 precision. Every scene is validated with
-``batchrender.scene.parse_scene`` when it is written.
+with their own ``bands``/``segments``, analytic spheres, cubes, planes) and small OBJ
+meshes made with ``trimesh.creation`` and written next to the scene (box, icosphere,
+cylinder, capsule, annulus, torus); materials of every built-in shader; fov_y 3–150°; 1–4
+sizes with sides from 16 to 4096 whose pixels (times the supersampling factor squared) add
+up to at most ``--max-pixels``; sometimes MSAA, supersampling or float32 precision. Every
+scene is validated with ``batchrender.scene.parse_scene`` when it is written.
 
 How it runs. One GL context (``Gpu()``) for the whole run; the scenes are written to
 ``--out/scenes`` (removed at the end unless ``--keep-scenes``) and rendered ``CHUNK`` at a
