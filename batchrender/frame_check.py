@@ -164,7 +164,7 @@ class FrameChecker:
             return out, None
         drawn = [d.index for d in capture.draws] + list(capture.skipped)
         return out, self._pixels(drawn)(capture.ids, w, h, k, capture.sample_positions,
-                                        capture.reversed_z)
+                                        capture.reversed_z, exps)
 
     def _coords_of(self, index: int) -> CameraCoords:
         cc = self._coords.get(index)

@@ -163,6 +163,11 @@ class Triangles:
     def __init__(self, coords: Mapping[int, CameraCoords], near: float) -> None:
         cams, mags, bodies = [], [], []
         self.silhouette: dict[int, F64] = {}
+        #: per body, in order: the vertices (indices into its own) of its whole triangles,
+        #: and its clipped triangles' vertices (their own coordinates), so that a frame's
+        #: projection of the body's vertices serves (:meth:`project`)
+        self.parts: list[tuple[int, NDArray[np.int64], CameraCoords]] = []
+        self._all = coords
         for index, cc in coords.items():
             v = np.stack([cc.right, cc.up, cc.depth], axis=1)
             n = len(v) // 3 * 3
@@ -178,6 +183,9 @@ class Triangles:
             cams.append(ct)
             mags.append(cm)
             bodies.append(np.full(int(whole.sum()) + len(ct), index, np.int64))
+            kept = (np.nonzero(whole)[0][:, None] * 3 + np.arange(3)).reshape(-1)
+            cf, mf = ct.reshape(-1, 3), cm.reshape(-1, 3)
+            self.parts.append((index, kept, CameraCoords(cf[:, 0], cf[:, 1], cf[:, 2], mf)))
         self.cam = np.concatenate(cams) if cams else np.zeros((0, 3, 3))
         self.mag = np.concatenate(mags) if mags else np.zeros((0, 3, 3))
         self.body = np.concatenate(bodies) if bodies else np.zeros(0, np.int64)
@@ -185,6 +193,25 @@ class Triangles:
         m = self.mag.reshape(-1, 3)
         self.coords = CameraCoords(flat[:, 0], flat[:, 1], flat[:, 2], m)
         self.neighbour = _neighbours(self.cam, self.body)
+
+    def project(self, b: Basis, width: int, height: int,
+                exps: Mapping[int, Expected]) -> Expected:
+        """Every vertex here in a frame: taken from the bodies' own projections ``exps``
+        where given (the frame check's), the clipped ones (and any body missing) projected."""
+        pieces = []
+        for index, kept, clipped in self.parts:
+            e = exps.get(index)
+            if e is None:
+                e = project(b, self._all[index], width, height)
+            pieces.append((e.window[kept], e.depth[kept], e.slack[kept], e.depth_slack[kept]))
+            if len(clipped.depth):
+                c = project(b, clipped, width, height)
+                pieces.append((c.window, c.depth, c.slack, c.depth_slack))
+        if not pieces:
+            return Expected(np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros(0))
+        window, depth, slack, dslack = (np.concatenate([p[i] for p in pieces])
+                                        for i in range(4))
+        return Expected(window, depth, slack, dslack)
 
 
 def _neighbours(cam: F64, body: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -422,9 +449,9 @@ def _triangle_hits(f: _Frame, tris: Triangles, exp: Expected, rays: F64,
     gx, gy, order, starts = grid
     w3 = exp.window.reshape(-1, 3, 2)
     slack3 = exp.slack.reshape(-1, 3)
-    margin = slack3.max(axis=1) + SNAP_PX
-    lo_xy = w3.min(axis=1) - margin[:, None]
-    hi_xy = w3.max(axis=1) + margin[:, None]
+    margin = np.maximum(np.maximum(slack3[:, 0], slack3[:, 1]), slack3[:, 2]) + SNAP_PX
+    lo_xy = np.minimum(np.minimum(w3[:, 0], w3[:, 1]), w3[:, 2]) - margin[:, None]
+    hi_xy = np.maximum(np.maximum(w3[:, 0], w3[:, 1]), w3[:, 2]) + margin[:, None]
     # (a vertex whose slack has no bound — GL's w may be off by more than w — leaves its
     # triangle possible anywhere: never sure, never out)
     vis = ((hi_xy[:, 0] >= 0) & (lo_xy[:, 0] <= f.w) & (hi_xy[:, 1] >= 0)
@@ -658,11 +685,13 @@ class PixelChecker:
                                if body.sphere is None}, near)
 
     def __call__(self, ids: NDArray[np.int32], width: int, height: int, k: int,
-                 samples: Sequence[tuple[float, float]], reversed_z: bool) -> PixelSpots:
-        """``ids`` (H, W) bottom row first at the framebuffer's size (``k`` × the frame's)."""
+                 samples: Sequence[tuple[float, float]], reversed_z: bool,
+                 exps: Mapping[int, Expected] | None = None) -> PixelSpots:
+        """``ids`` (H, W) bottom row first at the framebuffer's size (``k`` × the frame's);
+        ``exps``: the bodies' vertices already projected in this framebuffer (by index)."""
         b, tris = self.basis, self.tris
         f = _Frame(width, height, width / height, b.c, self.near, self.far, reversed_z)
-        exp = project(b, tris.coords, width, height)
+        exp = tris.project(b, width, height, exps or {})
         win3 = exp.window.reshape(-1, 3, 2)
         geo: list[tuple[Body, Any, Any]] = []
         for body in self.bodies:

@@ -7,8 +7,9 @@ pass's own draws, f654641; checked out with ``git worktree`` into a temporary fo
 in a process of its own, one after the other:
 
 - per shipped scene at 1920×1080: the median frame without the check (draw + readback +
-  PNG write) and with it — today: the colour pass with transform feedback and the frame
-  check against the expectation; at REV: the id pass and the silhouette measures — and the
+  PNG write) and with it — today: the colour pass with transform feedback and the body-id
+  attachment, the frame check against the expectation and the pixel spot checks (where
+  the checkout has them); at REV: the id pass and the silhouette measures — and the
   check's cost (with − without) as a share of the frame without;
 - the default command on the shipped scenes (``batchrender -q --out DIR scenes/*.json``,
   the check on): the median wall time of ``--runs`` whole runs.
@@ -60,7 +61,10 @@ for scene in sys.argv[5:]:
     def checked():
         if NEW:
             f = r.render(W, H, rgb=True, capture=True)
-            check(f.capture, f.supersample)
+            if hasattr(check, "measure"):  # the projection and the pixel spot checks
+                check.measure(f.capture, f.supersample)
+            else:
+                check(f.capture, f.supersample)
         else:
             f = r.render(W, H, rgb=True, labels=True)
             check(f.labels)
