@@ -311,19 +311,20 @@ class SceneRenderer:
             raise LimitExceeded(f"{self.scene.file}: {at}: {why}")
 
     def render(self, width: int, height: int, *, ids: bool = False, rgb: bool = False,
-               capture: bool = False) -> Frame:
+               capture: bool = False, spots: bool = True) -> Frame:
         """Draw and read back. The colour comes from an RGBA8 target (MSAA resolved and
         supersampling box-filtered as the scene asks), read back as RGBA, or as RGB with
         ``rgb`` (what a PNG needs: llvmpipe's RGB readback plus packing its rows costs less
         than packing RGB out of RGBA, docs/performance.md); ``ids`` adds the object-id pass
         as ``Frame.ids``; ``capture``: the colour pass's own ``gl_Position`` of every vertex
         and the viewport of every draw, as ``Frame.capture`` (None where the context has no
-        transform feedback)."""
+        transform feedback), with each pixel's body id from those same draws unless
+        ``spots`` is False (``Capture.ids``: the pixel spot checks)."""
         self.check_size(width, height)
         self.gpu.activate()
         k = self.supersample
         t0 = time.perf_counter()
-        rgba_gl, cap = self._color_pass(width * k, height * k, capture=capture)
+        rgba_gl, cap = self._color_pass(width * k, height * k, capture=capture, spots=spots)
         t1 = time.perf_counter()
         rgba = self._readback_color(rgba_gl, width * k, height * k, 3 if rgb else 4)
         if k > 1:
@@ -351,13 +352,14 @@ class SceneRenderer:
         out: NDArray[np.float32] = buf[::-1].copy()
         return out
 
-    def _color_pass(self, w: int, h: int, kind: str = "color", *,
-                    capture: bool = False) -> tuple[moderngl.Framebuffer, Capture | None]:
+    def _color_pass(self, w: int, h: int, kind: str = "color", *, capture: bool = False,
+                    spots: bool = True) -> tuple[moderngl.Framebuffer, Capture | None]:
         gpu, ctx = self.gpu, self.gpu.ctx
         feedback = gpu.feedback if capture else None
         # measured: each fragment's body id beside its colour, in the same draws (the
         # check's pixel spots); where a sample lies (asked before the pass binds its target)
-        bodies = feedback is not None and kind == "color" and gpu.can_resolve_bodies
+        bodies = (feedback is not None and spots and kind == "color"
+                  and gpu.can_resolve_bodies)
         positions = gpu.sample_positions_cached(self.samples) if bodies and self.samples else ()
         fbo = gpu.framebuffer("checked" if bodies else kind, w, h, self.samples)
         self.camera.set_frame(w, h)

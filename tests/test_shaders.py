@@ -264,8 +264,9 @@ def test_lit_variant_compiles(gpu: Any, lights: int, attenuation: int, specular:
 @pytest.mark.gl
 def test_constant_program_has_no_lighting(gpu: Any) -> None:
     prog = gpu.program(constant())
+    # (and the body it writes beside the colour, for the check's pixel spots)
     assert set(prog.uniforms) == {"modelMatrix", "viewMatrix", "projectionMatrix",
-                                  "materialColor"}
+                                  "materialColor", "batchrenderBody"}
     assert prog.attributes == ("position", None)
     ident = gpu.program(constant(), "id.frag")
     assert set(ident.uniforms) == {"modelMatrix", "viewMatrix", "projectionMatrix", "objectId"}

@@ -868,7 +868,7 @@ def grade_deform(ctx: Context, sub: Submission, item: DeformItem) -> ItemResult:
     for size in item.sizes:
         w, h = parse_size(size)
         try:
-            frame = renderer.render(w, h, capture=True)
+            frame = renderer.render(w, h, capture=True, spots=False)  # projection only
         except BatchrenderError as e:
             errors.append(f"{size}: {one_line(ctx.text(str(e)))}")
             continue
