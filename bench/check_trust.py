@@ -975,6 +975,8 @@ def _outcome(rec: Any) -> Outcome:
 #: id-grid pixels (the spot checks judge a few hundred pixels: a mistake confined to fewer
 #: than 1 % of a frame is beyond what they promise)
 CHANGED_MIN = 0.01
+#: ... and ≥ 5 %: a share 64 uniformly random pixels miss with probability 0.95⁶⁴ < 4 %
+CHANGED_WIDE = 0.05
 GRID = 48
 
 
@@ -1059,10 +1061,15 @@ class Tally:
     vacuous: int = 0
     measures: Counter[str] = field(default_factory=Counter)
     seconds: float = 0.0
+    #: a mistake after gl_Position, per family: exposable and caught scenes; and those that
+    #: change ≥ CHANGED_WIDE of a frame (what 64 random pixels alone find 95 % of the time)
+    by_family: Counter[tuple[str, str]] = field(default_factory=Counter)
+    wide: int = 0
+    caught_wide: int = 0
 
 
 def tally(mutation: Mutation, baseline: dict[str, Outcome],
-          mutated: dict[str, Outcome]) -> Tally:
+          mutated: dict[str, Outcome], family: dict[str, str] | None = None) -> Tally:
     t = Tally(tried=len(mutated))
     for sid, got in mutated.items():
         base = baseline.get(sid)
@@ -1073,6 +1080,12 @@ def tally(mutation: Mutation, baseline: dict[str, Outcome],
                                               or got.changed >= CHANGED_MIN):
             t.exposable += 1
             t.caught += caught
+            fam = (family or {}).get(sid, "?")
+            t.by_family[(fam, "exposable")] += 1
+            t.by_family[(fam, "caught")] += caught
+            if mutation.after_position and got.changed >= CHANGED_WIDE:
+                t.wide += 1
+                t.caught_wide += caught
             t.checked += base.info.checked
             t.caught_checked += caught and base.info.checked
             t.vacuous += (base.info.checked and not caught and got.info is not None
@@ -1218,6 +1231,17 @@ def print_report(args: argparse.Namespace, scenes: Scenes, baseline: dict[str, O
         print(table(["mutation", "scenes tried", "exposable", "caught", "caught/exposable %",
                      "checked", "caught/checked %", "missed: went vacuous",
                      "caught, not exposable", "top measures", "s"], rows))
+        fams = sorted({f for t in tallies.values() for f, _ in t.by_family})
+        print("\ncaught / exposable per family (%):\n")
+        print(table(["mutation", *fams], [[name, *(
+            _pct(t.by_family[(f, "caught")], t.by_family[(f, "exposable")]) for f in fams)]
+            for name, t in tallies.items()]))
+        wide = [[name, t.wide, t.caught_wide, _pct(t.caught_wide, t.wide)]
+                for name, t in tallies.items() if t.wide]
+        if wide:
+            print(f"\nmistakes after gl_Position where they change ≥ {CHANGED_WIDE:.0%} of a "
+                  "frame's id grid:\n")
+            print(table(["mutation", "exposable", "caught", "caught/exposable %"], wide))
         print("\nexposable and checked leave out the false failures above. checked: the "
               "correct render had something checked (status passed, not vacuous). missed: "
               "went vacuous: checked scenes the mistake got past because it left nothing "
@@ -1265,7 +1289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             with installed(m, gpu):
                 mutated = run_pass(paths, out, gpu, m.name,
                                    grids if m.after_position else None, correct=False)
-            tallies[m.name] = tally(m, baseline, mutated)
+            tallies[m.name] = tally(m, baseline, mutated, scenes.family)
             tallies[m.name].seconds = time.perf_counter() - t0
         false = [sid for sid, o in baseline.items() if not o.ok]
         messages = _messages([scenes.files[s] for s in false], gpu, out) if false else {}
