@@ -312,19 +312,20 @@ class SceneRenderer:
             raise LimitExceeded(f"{self.scene.file}: {at}: {why}")
 
     def render(self, width: int, height: int, *, ids: bool = False, rgb: bool = False,
-               capture: bool = False) -> Frame:
+               capture: bool = False, spots: bool = True) -> Frame:
         """Draw and read back. The colour comes from an RGBA8 target (MSAA resolved and
         supersampling box-filtered as the scene asks), read back as RGBA, or as RGB with
         ``rgb`` (what a PNG needs: llvmpipe's RGB readback plus packing its rows costs less
         than packing RGB out of RGBA, docs/performance.md); ``ids`` adds the object-id pass
         as ``Frame.ids``; ``capture``: the colour pass's own ``gl_Position`` of every vertex
         and the viewport of every draw, as ``Frame.capture`` (None where the context has no
-        transform feedback)."""
+        transform feedback), with each pixel's body id from those same draws unless
+        ``spots`` is False (``Capture.ids``: the pixel spot checks)."""
         self.check_size(width, height)
         self.gpu.activate()
         k = self.supersample
         t0 = time.perf_counter()
-        rgba_gl, cap = self._color_pass(width * k, height * k, capture=capture)
+        rgba_gl, cap = self._color_pass(width * k, height * k, capture=capture, spots=spots)
         t1 = time.perf_counter()
         rgba = self._readback_color(rgba_gl, width * k, height * k, 3 if rgb else 4)
         if k > 1:
@@ -352,15 +353,22 @@ class SceneRenderer:
         out: NDArray[np.float32] = buf[::-1].copy()
         return out
 
-    def _color_pass(self, w: int, h: int, kind: str = "color", *,
-                    capture: bool = False) -> tuple[moderngl.Framebuffer, Capture | None]:
+    def _color_pass(self, w: int, h: int, kind: str = "color", *, capture: bool = False,
+                    spots: bool = True) -> tuple[moderngl.Framebuffer, Capture | None]:
         gpu, ctx = self.gpu, self.gpu.ctx
-        fbo = gpu.framebuffer(kind, w, h, self.samples)
+        feedback = gpu.feedback if capture else None
+        # measured: each fragment's body id beside its colour, in the same draws (the
+        # check's pixel spots); where a sample lies (asked before the pass binds its target)
+        bodies = (feedback is not None and spots and kind == "color"
+                  and gpu.can_resolve_bodies)
+        positions = gpu.sample_positions_cached(self.samples) if bodies and self.samples else ()
+        fbo = gpu.framebuffer("checked" if bodies else kind, w, h, self.samples)
         self.camera.set_frame(w, h)
         gpu.begin_pass(fbo, self.background)
+        if bodies:
+            gpu.clear_bodies(fbo)
         ctx.viewport = (0, 0, w, h)
         ctx.disable(moderngl.CULL_FACE)
-        feedback = gpu.feedback if capture else None
         budget = gpu.MAX_CAPTURE_BYTES // 16  # vertices
         total = sum(len(d.item.mesh.vertices) for d in self._draws)
         buf = gpu.capture_buffer(16 * min(total, budget)) if feedback is not None else None
@@ -371,6 +379,8 @@ class SceneRenderer:
             p = self._binding(d.item.program, "").draw(d)
             for name, data in d.material:
                 p.set(name, data)
+            if bodies:
+                p.set("batchrenderBody", i32(d.item.index))
             p.flush()
             vao = gpu.vertex_array(d.item.mesh, p)
             n = len(d.item.mesh.vertices)
@@ -388,8 +398,15 @@ class SceneRenderer:
         if buf is not None:
             # nothing captured (no body, or all beyond the budget): mapping 0 bytes fails
             data = buf.read(16 * first) if first else b""
-            positions = np.frombuffer(data, np.float32).reshape(-1, 4)
-            cap = Capture(positions, tuple(draws), w, h, tuple(skipped))
+            clip = np.frombuffer(data, np.float32).reshape(-1, 4)
+            ids = None
+            if bodies:
+                src = gpu.resolve_bodies(fbo) if self.samples else fbo
+                ids = gpu.scratch("bodies", (h, w), np.int32)
+                src.read_into(ids, components=1, attachment=0 if self.samples else 1,
+                              dtype="i4", alignment=1)
+            cap = Capture(clip, tuple(draws), w, h, tuple(skipped), ids, positions,
+                          gpu.reversed_z)
         if self.samples:
             resolved = gpu.framebuffer(kind, w, h, 0)
             gpu.resolve(resolved, fbo)

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from .frame_check import BodyMeasure
-from .records import EXTENT, INTERRUPTED, POSITION, Failure, SceneCheck, SceneRecord
+from .pixel_check import PixelSpots
+from .records import EXTENT, INTERRUPTED, PIXEL, POSITION, Failure, SceneCheck, SceneRecord
 from .sizes import frame_height, size_key
 
 EDGES = ("x0", "y0", "x1", "y1")
@@ -35,8 +36,10 @@ def _labels(by_size: Mapping[str, Sequence[BodyMeasure]]) -> dict[int, str]:
     return {i: (n if counts[n] == 1 else f"{n}#{i}") for i, n in names.items()}
 
 
-def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> SceneCheck:
-    """The check over one scene's measured frames (``"WxH"`` → that frame's measures)."""
+def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]],
+             spots: Mapping[str, PixelSpots] | None = None) -> SceneCheck:
+    """The check over one scene's measured frames (``"WxH"`` → that frame's measures), and
+    their pixel spot checks (``"WxH"`` → :class:`PixelSpots`) when given."""
     sizes = sorted(by_size, key=size_key)
     result = SceneCheck(scene, sizes)
     label = _labels(by_size)
@@ -49,11 +52,15 @@ def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> SceneC
                 continue
             result.positions.setdefault(name, {})[z] = {
                 "error_px": b.error_px, "slack_px": b.slack_px, "worst": b.worst, "ok": b.ok}
-            if not b.ok:
-                where = (f"vertex drawn at ({b.drawn_at[0]:.2f}, {b.drawn_at[1]:.2f}), "
+            if not b.ok and b.drawn_at is None:  # not a distance: the note says what
+                result.failures.append(Failure(scene, name, z, z, POSITION, 0.0, 0.0, 0.0,
+                                               reason=b.note or "not drawn"))
+            elif not b.ok:
+                drawn = b.drawn_at
+                where = (f"vertex drawn at ({drawn[0]:.2f}, {drawn[1]:.2f}), "
                          f"expected at ({b.expected_at[0]:.2f}, {b.expected_at[1]:.2f}) px "
                          "from the bottom-left corner"
-                         if b.drawn_at is not None and b.expected_at is not None else b.note)
+                         if drawn is not None and b.expected_at is not None else b.note)
                 result.failures.append(Failure(scene, name, z, z, POSITION, b.error_px, 0.0,
                                                b.slack_px, where))
         if name in result.positions:
@@ -65,11 +72,34 @@ def evaluate(scene: str, by_size: Mapping[str, Sequence[BodyMeasure]]) -> SceneC
         if len(with_extent) >= 2:
             result.compared.append(name)
             result.agreement[name] = _agree(scene, name, with_extent, result.failures)
+    for z, sp in sorted((spots or {}).items(), key=lambda kv: size_key(kv[0])):
+        result.spots[z] = {"cast": sp.cast, "judged": sp.judged, "wrong": sp.wrong}
+        if sp.wrong:
+            result.failures.extend(_pixel_failures(scene, z, sp, label))
     if not sizes:
         result.note = "no measured frame"
     elif not result.measured:
         result.note = "no body was measured at any size"
     return result
+
+
+def _pixel_failures(scene: str, size: str, sp: PixelSpots,
+                    label: Mapping[int, str]) -> list[Failure]:
+    """One failure per body a wrong pixel should have shown (the background's under its
+    own name), naming its first such pixel, the body expected and the one found."""
+    def name(i: int) -> str:
+        return "the background" if i == -1 else label.get(i, f"a fragment of no body (id {i})")
+
+    out: dict[int, Failure] = {}
+    for m in sp.misses:
+        if m.expected not in out:
+            out[m.expected] = Failure(
+                scene, label.get(m.expected, "background"), size, size, PIXEL,
+                float(sp.wrong), float(sp.judged), 0.0,
+                reason=(f"pixel ({m.x}, {m.y}) from the top-left shows {name(m.found)}; the "
+                        f"ray cast puts {name(m.expected)} there ({sp.wrong} of {sp.judged} "
+                        "judged pixels wrong)"))
+    return list(out.values())
 
 
 def _agree(scene: str, name: str, frames: Sequence[tuple[str, BodyMeasure]],
@@ -123,6 +153,7 @@ def check_scenes(scenes: Iterable[SceneRecord]) -> list[SceneCheck]:
             rec.status, rec.error = "failed", stale
             continue
         by_size: dict[str, list[BodyMeasure]] = {}
+        spots: dict[str, PixelSpots] = {}
         unmeasured: dict[str, str] = {}
         for fr in rec.frames:
             if fr.status == INTERRUPTED:
@@ -133,7 +164,9 @@ def check_scenes(scenes: Iterable[SceneRecord]) -> list[SceneCheck]:
                 unmeasured[fr.size] = "rendered without measures (--no-check)"
             else:
                 by_size[fr.size] = list(fr.bodies)
-        result = evaluate(rec.scene, by_size)
+                if fr.pixels is not None:
+                    spots[fr.size] = fr.pixels
+        result = evaluate(rec.scene, by_size, spots)
         result.unmeasured = unmeasured
         result.digest = next((f.scene_digest for f in rec.frames if f.scene_digest), None)
         rec.check = result
