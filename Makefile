@@ -1,16 +1,16 @@
 # Two commands do all the set-up on a fresh machine (Python 3.11, Debian with libegl1 and
 # libgl1-mesa-dri): `make render` and `make test`. Each creates .venv when it is missing and
-# installs exactly the versions in requirements/test.lock (hashes checked; `make lock`;
+# installs exactly the versions in requirements/test.txt (hashes checked; `make lock`;
 # docs/dependencies.md).
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-LOCK   := requirements/test.lock
+LOCK   := requirements/test.txt
 # uv installs the locks (pip took minutes over the same files) and compiles them; it comes
 # itself from a lock of its own, installed by pip with hashes into a venv of its own
 UV_VENV := .venv-uv
 UV      := $(UV_VENV)/bin/uv
-UV_LOCK := requirements/lock-tool.lock
+UV_LOCK := requirements/lock-tool.txt
 UV_STAMP := $(UV_VENV)/.installed-$(shell cksum < $(UV_LOCK) | cut -d' ' -f1)
 # the stamp's name changes with pyproject.toml and the lock: either edited, the venv is rebuilt
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml $(LOCK) | cksum | cut -d' ' -f1)
@@ -52,9 +52,9 @@ test: lint
 	$(BIN)/python -m pytest -q
 
 # the benchmarks' extras (pyproject's `bench` group: the PNG encoders, matplotlib) in the same
-# venv from requirements/bench.lock (the test lock's versions plus those), behind a stamp of
+# venv from requirements/bench.txt (the test lock's versions plus those), behind a stamp of
 # their own so `make test` does not install them
-BENCH_LOCK  := requirements/bench.lock
+BENCH_LOCK  := requirements/bench.txt
 BENCH_STAMP := $(VENV)/.installed-bench-$(shell cat pyproject.toml $(BENCH_LOCK) | cksum | cut -d' ' -f1)
 
 $(BENCH_STAMP): $(STAMP)
@@ -81,7 +81,7 @@ bench: $(BENCH_STAMP)
 	$(BIN)/python -m bench.hostile --json $(OUT)/bench/hostile.json
 	$(BIN)/python -m bench.throughput
 
-# `make lock`: requirements/*.lock again from pyproject.toml, keeping every pin that still
+# `make lock`: requirements/*.txt again from pyproject.toml, keeping every pin that still
 # fits (after a dependency is added or a range changed); `make lock-upgrade`: every package
 # at the newest version the ranges allow
 COMPILE = $(UV) pip compile --quiet --universal --python-version 3.11 --generate-hashes \

@@ -1,5 +1,5 @@
 """A non-editable install finds its shaders; the README's example is a valid scene; the lock
-(requirements/*.lock) holds every dependency at a version its range allows."""
+(requirements/*.txt) holds every dependency at a version its range allows."""
 
 from __future__ import annotations
 
@@ -82,7 +82,7 @@ def test_the_lock_pins_every_dependency_within_its_range() -> None:
     from packaging.requirements import Requirement
 
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    locked = pins(LOCKS / "test.lock")
+    locked = pins(LOCKS / "test.txt")
     assert all(len(h) >= 1 and all(re.fullmatch(r"[0-9a-f]{64}", x) for x in h)
                for _, h in locked.values())
     wanted = [Requirement(r) for r in (*project["dependencies"],
@@ -92,29 +92,29 @@ def test_the_lock_pins_every_dependency_within_its_range() -> None:
     for req in (*wanted, *map(Requirement, build)):
         versions = [v for n, (v, _) in locked.items()
                     if n.split(" ;")[0] == canonical(req.name)]
-        assert versions, f"{req} is not in requirements/test.lock (make lock)"
+        assert versions, f"{req} is not in requirements/test.txt (make lock)"
         assert all(req.specifier.contains(v, prereleases=True) for v in versions), (req,
                                                                                      versions)
 
 
 def test_the_bench_lock_extends_the_test_lock() -> None:
-    # `make bench` installs bench.lock over the test venv: the versions they share agree
-    test, bench = pins(LOCKS / "test.lock"), pins(LOCKS / "bench.lock")
+    # `make bench` installs bench.txt over the test venv: the versions they share agree
+    test, bench = pins(LOCKS / "test.txt"), pins(LOCKS / "bench.txt")
     assert {n: v for n, (v, _) in test.items()} == {n: bench[n][0] for n in test}
     assert "matplotlib" in bench and "matplotlib" not in test and "moderngl" in test
 
 
 def test_the_makefile_installs_from_the_lock() -> None:
     make = (ROOT / "Makefile").read_text()
-    assert "LOCK   := requirements/test.lock" in make
+    assert "LOCK   := requirements/test.txt" in make
     assert "pip sync --quiet --python $(BIN)/python --require-hashes $(LOCK)" in make
     # the package alone, its build backend from the lock
     assert "--no-deps --no-build-isolation -e ." in make
     # uv itself from its own hashed lock, installed by the venv's pip
     assert "--require-hashes -r $(UV_LOCK)" in make
-    assert "UV_LOCK := requirements/lock-tool.lock" in make
+    assert "UV_LOCK := requirements/lock-tool.txt" in make
     stamp = next(line for line in make.splitlines() if line.startswith("STAMP"))
     assert "$(LOCK)" in stamp and "pyproject.toml" in stamp  # a refreshed lock reinstalls
     assert (ROOT / ".ci" / "run").read_text().rstrip().endswith("exec make test")
-    tool = pins(LOCKS / "lock-tool.lock")
+    tool = pins(LOCKS / "lock-tool.txt")
     assert list(tool) == ["uv"] and tool["uv"][1]

@@ -145,11 +145,11 @@ def test_the_ranges_job_runs_make_test_at_both_ends() -> None:
     cmds = [" ".join(s["run"].split()) for s in steps(job) if "run" in s]
     assert "apt-get install -y libegl1 libgl1-mesa-dri" in "\n".join(cmds)
     # uv itself from its pinned, hashed requirements; then the ranges, not the lock
-    uv = next(c for c in cmds if "lock-tool.lock" in c)
+    uv = next(c for c in cmds if "lock-tool.txt" in c)
     assert "--require-hashes" in uv
     install = next(c for c in cmds if "--resolution" in c)
     assert "--resolution ${{ matrix.resolution }}" in install and "-e '.[test]'" in install
-    assert "test.lock" not in install
+    assert "test.txt" not in install
     assert cmds[-1] == "make test INSTALL="
     assert steps(job)[-1]["env"]["CI"] == "true"  # a missing GL context fails, not skips
     # `INSTALL=` leaves out only the lock install: lint and test run the same commands

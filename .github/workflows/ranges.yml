@@ -1,5 +1,5 @@
 # pyproject's dependency ranges, tried at both ends. `make test` (and .ci/run) installs the
-# versions in requirements/test.lock; a user's `pip install batchrender` gets whatever the
+# versions in requirements/test.txt; a user's `pip install batchrender` gets whatever the
 # ranges allow. Each job here installs the package and its test extra at one end of the
 # ranges — the lowest version each direct dependency allows (uv's lowest-direct), or the
 # newest available — and runs `make test` on that venv (INSTALL= : no lock install).
@@ -33,7 +33,7 @@ jobs:
       - name: OpenGL without a GPU (EGL + Mesa llvmpipe)
         run: sudo apt-get update && sudo apt-get install -y libegl1 libgl1-mesa-dri
       - name: uv, pinned with hashes (the tool `make lock` uses)
-        run: python -m pip install --require-hashes -r requirements/lock-tool.lock
+        run: python -m pip install --require-hashes -r requirements/lock-tool.txt
       - name: A venv at the ${{ matrix.resolution }} versions the ranges allow
         run: >-
           python -m venv .venv &&
