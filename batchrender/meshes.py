@@ -264,7 +264,7 @@ def _folder_files(base: Path, budget: list[int]) -> Any:
 
     from .sandbox import UnsafePath, resolve_inside
 
-    class _FolderFiles(Resolver):
+    class _FolderFiles(Resolver):  # type: ignore[misc, unused-ignore]  # older trimesh: no types
         def __init__(self) -> None:
             pass
 

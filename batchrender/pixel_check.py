@@ -87,7 +87,7 @@ class PixelSpots:
         def count(key: str, v: Any) -> int:
             if isinstance(v, bool) or not isinstance(v, int) or v < -1:
                 raise ValueError(f"'{key}': expected a whole number, got {v!r:.40}")
-            return v
+            return int(v)
 
         misses = d.get("misses", [])
         if not isinstance(misses, list):

@@ -11,7 +11,7 @@ import io
 import os
 import sys
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, TextIO, cast
 
 HANDLER = "batchrender.printable"
 #: the marks the progress lines, tables and pages use, and what an ASCII stream shows
@@ -106,7 +106,7 @@ class GuardedStream:
 def guarded_stdout() -> Iterator[GuardedStream]:
     """``sys.stdout`` as a :class:`GuardedStream` for the block (and flushed at its end)."""
     guard = GuardedStream(sys.stdout)
-    sys.stdout = guard
+    sys.stdout = cast(TextIO, guard)  # a text stream by duck typing (write, flush, …)
     try:
         yield guard
     finally:
