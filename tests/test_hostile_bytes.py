@@ -29,6 +29,7 @@ from batchrender.errors import SceneError
 from batchrender.meshes import MeshError, MeshLibrary, load_file
 from batchrender.resolve import resolve
 from batchrender.scene import FileMesh, load_scene, parse_scene
+from bench.support.hostile_round2 import gltf_triangle
 
 GiB = 1 << 30
 MiB = 1 << 20
@@ -157,19 +158,9 @@ def test_a_format_trimesh_would_read_other_files_for_is_refused(tmp_path: Path) 
 TRIANGLE = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=np.float32)
 
 
-def gltf(uri: str, length: int = 36) -> str:
-    return json.dumps({
-        "asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-                       "min": [0, 0, 0], "max": [1, 1, 0]}],
-        "bufferViews": [{"buffer": 0, "byteLength": length}],
-        "buffers": [{"uri": uri, "byteLength": length}]})
-
-
 def test_a_gltf_buffer_beside_it_loads(tmp_path: Path) -> None:
     (tmp_path / "tri.bin").write_bytes(TRIANGLE.tobytes())
-    (tmp_path / "g.gltf").write_text(gltf("tri.bin"))
+    (tmp_path / "g.gltf").write_text(gltf_triangle("tri.bin"))
     m = load_file(tmp_path / "g.gltf", FileMesh(file="g.gltf"))
     np.testing.assert_array_equal(m.vertices[:, :3], TRIANGLE)
 
@@ -177,7 +168,7 @@ def test_a_gltf_buffer_beside_it_loads(tmp_path: Path) -> None:
 def test_a_gltf_buffer_of_3_gib_is_refused_unread(tmp_path: Path) -> None:
     with (tmp_path / "big.bin").open("wb") as f:  # sparse: no disk used
         f.truncate(3 * GiB)
-    (tmp_path / "g.gltf").write_text(gltf("big.bin", 3 * GiB))
+    (tmp_path / "g.gltf").write_text(gltf_triangle("big.bin", 3 * GiB))
     e = within(30, lambda: load_file(tmp_path / "g.gltf", FileMesh(file="g.gltf")))
     assert isinstance(e, MeshError), e
     assert str(e).startswith(f"g.gltf: buffer 'big.bin': file is "
@@ -186,7 +177,7 @@ def test_a_gltf_buffer_of_3_gib_is_refused_unread(tmp_path: Path) -> None:
 
 def test_gltf_buffers_together_are_counted(tmp_path: Path) -> None:
     """Each buffer may be under the limit; all of them with the glTF are counted together."""
-    tree = json.loads(gltf("a.bin"))
+    tree = json.loads(gltf_triangle("a.bin"))
     tree["buffers"] = [{"uri": "a.bin", "byteLength": 36}, {"uri": "b.bin", "byteLength": 36}]
     (tmp_path / "a.bin").write_bytes(TRIANGLE.tobytes())
     (tmp_path / "b.bin").write_bytes(TRIANGLE.tobytes())
@@ -221,7 +212,7 @@ def test_a_gltf_buffer_that_is_not_a_file_inside_is_refused(tmp_path: Path, kind
     else:
         (folder / uri).mkdir()
         why = "not a regular file"
-    (folder / "g.gltf").write_text(gltf(uri))
+    (folder / "g.gltf").write_text(gltf_triangle(uri))
     e = within(30, lambda: load_file(folder / "g.gltf", FileMesh(file="g.gltf")))
     assert isinstance(e, MeshError), e
     assert f"buffer {uri!r}: {why}" in str(e) and "\n" not in str(e), e
@@ -230,7 +221,7 @@ def test_a_gltf_buffer_that_is_not_a_file_inside_is_refused(tmp_path: Path, kind
 def test_a_glb_in_an_archive_looks_up_no_buffer(tmp_path: Path) -> None:
     """A GLB's external buffer is a file of its folder; an archive member has none."""
     (tmp_path / "tri.bin").write_bytes(TRIANGLE.tobytes())
-    body = json.dumps(json.loads(gltf("tri.bin"))).encode()
+    body = json.dumps(json.loads(gltf_triangle("tri.bin"))).encode()
     body += b" " * (-len(body) % 4)
     glb = struct.pack("<4sII", b"glTF", 2, 12 + 8 + len(body)) + \
         struct.pack("<I4s", len(body), b"JSON") + body

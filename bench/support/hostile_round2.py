@@ -67,7 +67,9 @@ def _zip_of(name: str, data: str) -> bytes:
     return buf.getvalue()
 
 
-def _gltf(uri: str, length: int = 36) -> str:
+def gltf_triangle(uri: str, length: int = 36) -> str:
+    """A glTF of one non-indexed triangle whose positions are buffer 0, ``uri``, of ``length``
+    bytes (36: three float32 vec3s)."""
     return json.dumps({
         "asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
@@ -103,14 +105,14 @@ def inflation_cases() -> list[Case]:
         ("m.bz2.xz", lambda: lzma.compress(bz2.compress(cube_obj().encode()))),
         ("m.gz.gz", lambda: gzip.compress(gzip.compress(cube_obj().encode()))),
         ("m.tar.gz.gz", lambda: gzip.compress(b"x" * 1000)),
-        ("m.gltf.xz", lambda: lzma.compress(_gltf("b.bin").encode())),
+        ("m.gltf.xz", lambda: lzma.compress(gltf_triangle("b.bin").encode())),
     ]:
         mesh(f"nested compression {name}", name,
              lambda b, n=name, f=data: write(b / n, f()))
 
     def buffer(what: str, uri: str, setup: Callable[[Path], object]) -> None:
         mesh(f"a glTF buffer {what}", "g.gltf",
-             lambda b: (setup(b), write(b / "g.gltf", _gltf(uri, 36))))
+             lambda b: (setup(b), write(b / "g.gltf", gltf_triangle(uri, 36))))
 
     buffer("of 3 GiB (sparse)", "big.bin", lambda b: sparse(b / "big.bin", 3 * GiB))
     buffer("a FIFO", "pipe.bin", lambda b: os.mkfifo(b / "pipe.bin"))
